@@ -1,0 +1,12 @@
+"""The simulator core: the DiSCUS model on pymunk 7 (imports no RL library)."""
+
+from .cells import DONOR, RECIPIENT, ROLE_NAMES, TRANSCONJUGANT, CellTable, Ledger
+from .params import PARAMETER_TABLE, ParameterError, Parameters
+from .programs import PROGRAMS, Program, TwoComponentOscillator
+from .scene import EFFECTS, Scene, SceneError, load_scene, scene_from_mapping, shipped_scenes
+from .simulator import STAGES, PlacementError, Simulator
+
+__all__ = ["DONOR", "RECIPIENT", "TRANSCONJUGANT", "ROLE_NAMES", "CellTable", "Ledger",
+           "PARAMETER_TABLE", "ParameterError", "Parameters", "PROGRAMS", "Program",
+           "TwoComponentOscillator", "EFFECTS", "Scene", "SceneError", "load_scene",
+           "scene_from_mapping", "shipped_scenes", "STAGES", "PlacementError", "Simulator"]

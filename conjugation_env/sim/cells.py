@@ -1,0 +1,204 @@
+"""Cell state as arrays (one row per living cell) and the ledger of every cell.
+
+:class:`CellTable` holds the paper's Table 1 attributes of the living cells,
+one row per cell, in the same order as pymunk's native body order (the
+physics view, see :mod:`conjugation_env.sim.world`).  :class:`Ledger` keeps,
+for every cell ever created, its parent, birth, and fate: alive, divided (with
+its two daughters) or washed out (when, and with which role).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["DONOR", "RECIPIENT", "TRANSCONJUGANT", "ROLE_NAMES", "ALIVE", "DIVIDED",
+           "WASHED_OUT", "FATE_NAMES", "NO_PARTNER", "CellTable", "Ledger"]
+
+DONOR, RECIPIENT, TRANSCONJUGANT = 0, 1, 2
+ROLE_NAMES = ("donor", "recipient", "transconjugant")
+NO_PARTNER = -1
+ALIVE, DIVIDED, WASHED_OUT = 0, 1, 2
+FATE_NAMES = ("alive", "divided", "washed_out")
+
+
+class _Columns:
+    """Growable structure of arrays; subclasses name their columns in ``SCHEMA``."""
+
+    SCHEMA: dict[str, tuple[np.dtype, object]] = {}
+
+    def __init__(self, capacity: int = 64) -> None:
+        self.n = 0
+        self._cap = max(int(capacity), 1)
+        self._data: dict[str, np.ndarray] = {
+            name: np.full(self._shape(name, self._cap), fill, dtype=dtype)
+            for name, (dtype, fill) in self.SCHEMA.items()}
+
+    def _shape(self, name: str, cap: int) -> tuple[int, ...]:
+        return (cap,)
+
+    def _reserve(self, n: int) -> None:
+        if n <= self._cap:
+            return
+        cap = self._cap
+        while cap < n:
+            cap *= 2
+        for name, (dtype, fill) in self.SCHEMA.items():
+            new = np.full(self._shape(name, cap), fill, dtype=dtype)
+            new[: self.n] = self._data[name][: self.n]
+            self._data[name] = new
+        self._cap = cap
+
+    def column(self, name: str) -> np.ndarray:
+        """A writable view of one column over the used rows."""
+        return self._data[name][: self.n]
+
+    def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
+        """Copies of the used rows of every column, keys prefixed (for snapshots)."""
+        return {prefix + k: v[: self.n].copy() for k, v in self._data.items()}
+
+    def load_arrays(self, arrays: dict[str, np.ndarray], prefix: str) -> None:
+        """Replace the contents from :meth:`to_arrays` output."""
+        n = len(arrays[prefix + "id"])
+        self.n = 0
+        self._reserve(n)
+        for name, (dtype, _) in self.SCHEMA.items():
+            src = np.asarray(arrays[prefix + name])
+            if src.shape[0] != n or src.shape[1:] != self._data[name].shape[1:]:
+                raise ValueError(f"snapshot column {prefix + name} has shape {src.shape}")
+            self._data[name][:n] = src.astype(dtype, copy=False)
+        self.n = n
+
+
+class CellTable(_Columns):
+    """Living cells, one row each, rows aligned with pymunk's body order.
+
+    Columns (paper Table 1 plus bookkeeping):
+    ``id`` unique cell id; ``strain`` strain index; ``role`` donor 0,
+    recipient 1, transconjugant 2; ``plasmid`` carries the plasmid;
+    ``partner`` role of the cell the plasmid came from (-1 if none);
+    ``conjugating`` joined by a pilus; ``elong_a``/``elong_b`` elongation
+    gained at each pole (lattice units); ``age`` iterations since birth;
+    ``parent`` id of the mother (-1 for initial cells); ``program`` the
+    intracellular program state (one column per species).
+    """
+
+    SCHEMA = {
+        "id": (np.int64, -1),
+        "strain": (np.int16, 0),
+        "role": (np.int8, RECIPIENT),
+        "plasmid": (np.bool_, False),
+        "partner": (np.int8, NO_PARTNER),
+        "conjugating": (np.bool_, False),
+        "elong_a": (np.int32, 0),
+        "elong_b": (np.int32, 0),
+        "age": (np.int64, 0),
+        "parent": (np.int64, -1),
+        "program": (np.float64, 0.0),
+    }
+
+    def __init__(self, n_species: int, capacity: int = 64) -> None:
+        self.n_species = int(n_species)
+        super().__init__(capacity)
+
+    def _shape(self, name: str, cap: int) -> tuple[int, ...]:
+        return (cap, self.n_species) if name == "program" else (cap,)
+
+    # Column views (used rows only). -----------------------------------
+    id = property(lambda self: self._data["id"][: self.n])
+    strain = property(lambda self: self._data["strain"][: self.n])
+    role = property(lambda self: self._data["role"][: self.n])
+    plasmid = property(lambda self: self._data["plasmid"][: self.n])
+    partner = property(lambda self: self._data["partner"][: self.n])
+    conjugating = property(lambda self: self._data["conjugating"][: self.n])
+    elong_a = property(lambda self: self._data["elong_a"][: self.n])
+    elong_b = property(lambda self: self._data["elong_b"][: self.n])
+    age = property(lambda self: self._data["age"][: self.n])
+    parent = property(lambda self: self._data["parent"][: self.n])
+    program = property(lambda self: self._data["program"][: self.n])
+
+    @property
+    def elongation(self) -> np.ndarray:
+        """Total elongation gained since birth (lattice units), per row."""
+        return self.elong_a + self.elong_b
+
+    def append(self, **values: object) -> int:
+        """Add one row (unspecified columns take their defaults); returns its index."""
+        self._reserve(self.n + 1)
+        row = self.n
+        for name, (_, fill) in self.SCHEMA.items():
+            self._data[name][row] = values.get(name, fill)
+        self.n += 1
+        return row
+
+    def copy_row(self, src: int, dst: int) -> None:
+        """Overwrite row ``dst`` with row ``src``."""
+        for arr in self._data.values():
+            arr[dst] = arr[src]
+
+    def swap_remove(self, row: int) -> None:
+        """Remove ``row`` by moving the last row into it (pymunk's own order rule)."""
+        last = self.n - 1
+        if row != last:
+            self.copy_row(last, row)
+        self.n = last
+
+    def reorder(self, order: np.ndarray) -> None:
+        """Permute rows: new row ``k`` is old row ``order[k]``."""
+        for name, arr in self._data.items():
+            arr[: self.n] = arr[: self.n][order]
+
+
+class Ledger(_Columns):
+    """Every cell ever created, indexed by cell id.
+
+    ``fate`` is alive 0, divided 1 or washed out 2; ``fate_iteration`` when it
+    happened; ``fate_role`` the role at that moment; ``daughter_a``/``daughter_b``
+    the ids of the daughters of a divided cell.
+    """
+
+    SCHEMA = {
+        "id": (np.int64, -1),
+        "parent": (np.int64, -1),
+        "strain": (np.int16, 0),
+        "birth_iteration": (np.int64, 0),
+        "fate": (np.int8, ALIVE),
+        "fate_iteration": (np.int64, -1),
+        "fate_role": (np.int8, -1),
+        "daughter_a": (np.int64, -1),
+        "daughter_b": (np.int64, -1),
+    }
+
+    def new_cell(self, parent: int, strain: int, iteration: int) -> int:
+        """Register a new cell; returns its id."""
+        cid = self.n
+        self._reserve(cid + 1)
+        d = self._data
+        d["id"][cid] = cid
+        d["parent"][cid] = parent
+        d["strain"][cid] = strain
+        d["birth_iteration"][cid] = iteration
+        self.n += 1
+        return cid
+
+    def divided(self, cid: int, daughters: tuple[int, int], role: int, iteration: int) -> None:
+        """Record that ``cid`` divided into ``daughters``."""
+        self._end(cid, DIVIDED, role, iteration)
+        self._data["daughter_a"][cid], self._data["daughter_b"][cid] = daughters
+
+    def washed_out(self, cid: int, role: int, iteration: int) -> None:
+        """Record that ``cid`` left through an open boundary."""
+        self._end(cid, WASHED_OUT, role, iteration)
+
+    def _end(self, cid: int, fate: int, role: int, iteration: int) -> None:
+        if self._data["fate"][cid] != ALIVE:
+            raise RuntimeError(f"cell {cid} already ended as {FATE_NAMES[self._data['fate'][cid]]}")
+        self._data["fate"][cid] = fate
+        self._data["fate_role"][cid] = role
+        self._data["fate_iteration"][cid] = iteration
+
+    def counts(self) -> dict[str, int]:
+        """Number of cells ever created by fate, and in total."""
+        fate = self.column("fate")
+        out = {name: int(np.count_nonzero(fate == k)) for k, name in enumerate(FATE_NAMES)}
+        out["created"] = self.n
+        return out

@@ -1,0 +1,174 @@
+"""Population metrics sampled as a time series, written as CSV.
+
+Columns (one row per sample):
+
+``minutes``, ``iteration``
+    Simulated time.
+``total``, ``donor``, ``recipient``, ``transconjugant``, ``strain_<name>``
+    Living cells.
+``Y``
+    Conjugation frequency T/(R+T).
+``conjugations``, ``washed_out``
+    Cumulative conjugation events and washed-out cells.
+``cells_in_region``, ``density``
+    Cells whose centre lies in the scene's monitored region, and the area
+    fraction they cover (cell area / region area).
+``order_cos``, ``order_nematic``
+    Mean |cos θ| and ⟨cos 2θ⟩ of the angle θ between cell axes and the
+    channel axis (1 = aligned; nematic 0 = random).
+``velocity_gradient``
+    Least-squares slope of the axial speed |v·axis| against the distance
+    from the domain centre along the axis (1/min): positive when cells move
+    faster toward the open ends than at the centre.
+``overlap_mean``, ``overlap_max``
+    Penetration depth of touching pairs, as a fraction of the cell width
+    2*width (mean over pairs, and the maximum).
+``program_max_<species>``
+    Largest program level over cells (scenes with a program).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .cells import WASHED_OUT
+from .io import atomic_write_text
+from .params import rod_area
+
+if TYPE_CHECKING:
+    from .simulator import Simulator
+
+__all__ = ["sample_metrics", "MetricsRecorder", "read_metrics_csv"]
+
+
+def sample_metrics(sim: Simulator) -> dict[str, float]:
+    """All metrics of the current state (see the module docstring)."""
+    p, cells, world, scene = sim.params, sim.cells, sim.world, sim.scene
+    counts = sim.counts()
+    row: dict[str, float] = {"minutes": sim.minutes, "iteration": sim.iteration,
+                             "total": counts["total"], "donor": counts["donor"],
+                             "recipient": counts["recipient"],
+                             "transconjugant": counts["transconjugant"], "Y": sim.Y,
+                             "conjugations": sim.conjugations,
+                             "washed_out": int(np.count_nonzero(
+                                 sim.ledger.column("fate") == WASHED_OUT))}
+    strain = cells.strain
+    for k, name in enumerate(scene.strains):
+        row[f"strain_{name}"] = int(np.count_nonzero(strain == k))
+    n = cells.n
+    if n:
+        xy, ang, vel = world.positions(), world.angles(), world.velocities()
+        x0, y0, x1, y1 = scene.monitor_region
+        inside = (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
+        lengths = p.length + cells.elongation[inside]
+        area = rod_area(p.width, lengths).sum() if inside.any() else 0.0
+        row["cells_in_region"] = int(np.count_nonzero(inside))
+        row["density"] = float(area / ((x1 - x0) * (y1 - y0)))
+        axis = math.radians(scene.axis)
+        rel = ang - axis
+        row["order_cos"] = float(np.mean(np.abs(np.cos(rel))))
+        row["order_nematic"] = float(np.mean(np.cos(2 * rel)))
+        u = np.array([math.cos(axis), math.sin(axis)])
+        per_minute = p.pymunk_steps * p.iterations_per_minute
+        speed = np.abs(vel @ u) * per_minute
+        centre = np.array([scene.width / 2, scene.height / 2])
+        dist = np.abs((xy - centre) @ u)
+        if n >= 2 and np.ptp(dist) > 0:
+            d0 = dist - dist.mean()
+            row["velocity_gradient"] = float((d0 @ (speed - speed.mean())) / (d0 @ d0))
+        else:
+            row["velocity_gradient"] = 0.0
+        _, _, depth = world.contacts()
+        frac = np.sort(depth) / (2 * p.width)  # sorted: a sum independent of pair order
+        row["overlap_mean"] = float(frac.mean()) if len(frac) else 0.0
+        row["overlap_max"] = float(frac.max()) if len(frac) else 0.0
+    else:
+        row.update(cells_in_region=0, density=0.0, order_cos=0.0, order_nematic=0.0,
+                   velocity_gradient=0.0, overlap_mean=0.0, overlap_max=0.0)
+    if sim.program is not None:
+        for k, name in enumerate(sim.program.species):
+            row[f"program_max_{name}"] = float(cells.program[:, k].max()) if n else 0.0
+    return row
+
+
+class MetricsRecorder:
+    """Samples :func:`sample_metrics` every ``interval`` simulated minutes."""
+
+    def __init__(self, sim: Simulator, interval: float | None = None) -> None:
+        interval = sim.scene.metrics_interval if interval is None else interval
+        if not (isinstance(interval, (int, float)) and math.isfinite(interval)
+                and interval > 0):
+            raise ValueError(f"metrics interval={interval!r}: expected a number of "
+                             "minutes > 0")
+        self.sim = sim
+        self.every = max(1, int(round(interval * sim.params.iterations_per_minute)))
+        self.rows: list[dict[str, float]] = []
+
+    def maybe_sample(self) -> None:
+        """Sample if the simulator's iteration falls on the interval."""
+        if self.sim.iteration % self.every == 0:
+            if not self.rows or self.rows[-1]["iteration"] != self.sim.iteration:
+                self.rows.append(sample_metrics(self.sim))
+
+    def table(self) -> dict[str, np.ndarray]:
+        """The samples as columns."""
+        if not self.rows:
+            return {}
+        keys = list(self.rows[0])
+        return {k: np.array([r.get(k, np.nan) for r in self.rows]) for k in keys}
+
+    def header(self) -> dict[str, Any]:
+        """What the CSV's ``#`` lines record."""
+        from .. import __version__
+
+        sim = self.sim
+        return {"scene": sim.scene.name, "seed": sim.seed, "version": __version__,
+                "effects": sorted(sim.effects), "parameters": sim.params.to_dict()}
+
+    def to_csv(self, path: str | Path, extra: Mapping[str, Any] | None = None) -> Path:
+        """Write the samples as CSV (``#`` header lines first), atomically."""
+        buf = io.StringIO()
+        for k, v in {**self.header(), **(extra or {})}.items():
+            buf.write(f"# {k}: {json.dumps(v, sort_keys=True)}\n")
+        if self.rows:
+            keys = list(self.rows[0])
+            buf.write(",".join(keys) + "\n")
+            for r in self.rows:
+                buf.write(",".join(_fmt(r.get(k, "")) for k in keys) + "\n")
+        return atomic_write_text(path, buf.getvalue())
+
+    # snapshot support -------------------------------------------------------
+    def state(self) -> list[dict[str, float]]:
+        return [dict(r) for r in self.rows]
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def read_metrics_csv(path: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Read a metrics CSV: ``(header, columns)``."""
+    header: dict[str, Any] = {}
+    lines = Path(path).read_text(encoding="utf-8").splitlines()
+    body = []
+    for line in lines:
+        if line.startswith("# "):
+            key, _, value = line[2:].partition(": ")
+            header[key] = json.loads(value)
+        elif line.strip():
+            body.append(line)
+    if not body:
+        return header, {}
+    names = body[0].split(",")
+    data = np.array([[float(x) for x in ln.split(",")] for ln in body[1:]]).reshape(
+        -1, len(names))
+    return header, {k: data[:, i] for i, k in enumerate(names)}

@@ -1,0 +1,279 @@
+"""The model's parameters: one typed, validated set, named as in the paper.
+
+Every parameter of the paper's Table 2 and of the reference model is here with
+its reference default ("the DiSCUS distribution" values) and its unit.  Lengths
+are in lattice units (one pixel of the reference code); ``um_per_unit``
+converts them to micrometres.  Times are in iterations unless the name says
+minutes.  One iteration is one physics step of ``pymunk_steps`` time units.
+
+A bad value (wrong type, NaN, out of range, unknown name) raises
+:class:`ParameterError`, whose message names the parameter and the accepted
+range.  Nothing is clamped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = ["ParameterError", "Parameters", "PARAMETER_TABLE"]
+
+
+class ParameterError(ValueError):
+    """A parameter value or name was refused; the message says which and why."""
+
+
+def _p(default: Any, doc: str, unit: str = "", *, lo: float | None = None,
+       hi: float | None = None, lo_open: bool = False, hi_open: bool = False,
+       choices: tuple[str, ...] | None = None, paper: bool = True) -> Any:
+    """Declare one parameter: default, description, unit and accepted range."""
+    return field(default=default, metadata=dict(
+        doc=doc, unit=unit, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open,
+        choices=choices, paper=paper))
+
+
+def _range_text(meta: Mapping[str, Any], kind: type) -> str:
+    if meta["choices"]:
+        return "one of " + ", ".join(repr(c) for c in meta["choices"])
+    if kind is bool:
+        return "true or false"
+    lo, hi = meta["lo"], meta["hi"]
+    left = "(" if meta["lo_open"] else "["
+    right = ")" if meta["hi_open"] else "]"
+    lo_s = "-inf" if lo is None else f"{lo:g}"
+    hi_s = "inf" if hi is None else f"{hi:g}"
+    what = "an integer" if kind is int else "a finite number"
+    if lo is None and hi is None:
+        return what
+    return f"{what} in {left}{lo_s}, {hi_s}{right}"
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """All model parameters (reference defaults from MODEL.md / paper Table 2).
+
+    Derived quantities (``Gt``, ``iterations_per_minute``, ``cell_density``)
+    are read-only properties, so they can never disagree with the parameters
+    they come from.
+    """
+
+    # --- cells (paper Table 2) -------------------------------------------
+    width: float = _p(5.0, "Cell half-width (rod radius); full width is 2*width",
+                      "lattice units", lo=0.0, lo_open=True)
+    length: float = _p(15.0, "Cell length (tip to tip) at birth; a cell divides "
+                       "at 2*length", "lattice units", lo=0.0, lo_open=True)
+    growth_speed: int = _p(30, "Iterations between elongation events (one "
+                           "lattice unit gained per event)", "iterations", lo=1)
+    real_Gt: float = _p(100.0, "Real doubling time of the studied cells",
+                        "minutes", lo=0.0, lo_open=True)
+    max_overlap: int = _p(5, "Pressure tolerance: a cell touching this many "
+                          "shapes or more delays its growth", "touching shapes", lo=1)
+    cell_infancy: float = _p(0.20, "Time lag before a cell may conjugate, as a "
+                             "fraction of its growth (elongation > "
+                             "cell_infancy*length)", "fraction", lo=0.0, hi=1.0)
+    # --- conjugation -----------------------------------------------------
+    p_d: float = _p(0.001, "Per-iteration probability of a conjugation trial "
+                    "succeeding for a donor", "probability", lo=0.0, hi=1.0)
+    p_t1: float = _p(0.02, "Same, for a transconjugant that got the plasmid "
+                     "from a donor", "probability", lo=0.0, hi=1.0)
+    p_t2: float = _p(0.05, "Same, for a transconjugant that got the plasmid "
+                     "from a transconjugant", "probability", lo=0.0, hi=1.0)
+    c_time: int = _p(10, "Duration of a conjugation (pilus lifetime); the "
+                     "paper's validation uses 450", "iterations", lo=1)
+    transconjugants_donate: bool = _p(True, "Whether transconjugants act as new "
+                                      "donors (False: only original donors "
+                                      "transfer, as in the mixing experiment)", "")
+    # --- intracellular program -------------------------------------------
+    network_steps: float = _p(18.0, "Program (ODE) time units integrated per Gt",
+                              "ODE time units per Gt", lo=0.0, lo_open=True)
+    network_substeps: int = _p(1, "Integrator steps per iteration for the "
+                               "program ODE", "steps", lo=1, paper=False)
+    # --- initial populations ---------------------------------------------
+    number_donors: int = _p(20, "Initial number of donor cells (used by scene "
+                            "populations that give no count)", "cells", lo=0)
+    number_recipients: int = _p(20, "Initial number of recipient cells (used by "
+                                "scene populations that give no count)", "cells", lo=0)
+    # --- pilus (damped spring) -------------------------------------------
+    spring_rest_length: float = _p(10.0, "Rest length of the pilus spring",
+                                   "lattice units", lo=0.0)
+    spring_stiffness: float = _p(10.0, "Stiffness of the pilus spring",
+                                 "mass/time^2", lo=0.0)
+    spring_damping: float = _p(100.0, "Viscous damping of the pilus spring",
+                               "mass/time", lo=0.0)
+    spring_bias_coefficient: float = _p(
+        10.0, "Constraint error-correction bias of the pilus (pymunk max_bias). "
+        "Chipmunk's DampedSpring applies no positional correction, so this value "
+        "is stored and set on the spring but changes nothing", "1/time", lo=0.0)
+    # --- physics ----------------------------------------------------------
+    pymunk_steps: float = _p(0.2, "Physics time step of one iteration (dt)",
+                             "pymunk time units", lo=0.0, lo_open=True)
+    pymunk_clock_ticks: int = _p(50, "Frames per second of rendered movies "
+                                 "(the reference's display clock)", "frames/s", lo=1)
+    bac_mass: float = _p(10.0, "Mass of a cell at birth length (constant "
+                         "density: mass grows with area)", "mass units",
+                         lo=0.0, lo_open=True)
+    bac_friction: float = _p(10.0, "Coulomb friction coefficient between cells",
+                             "", lo=0.0)
+    damping: float = _p(0.3, "Fraction of velocity a cell keeps after one time "
+                        "unit (pymunk Space.damping); cells on a surface are "
+                        "overdamped. Not in the paper's table", "fraction per time unit",
+                        lo=0.0, hi=1.0, lo_open=True, paper=False)
+    iterations: int = _p(10, "Contact-solver iterations per physics step "
+                         "(pymunk Space.iterations)", "", lo=1, paper=False)
+    substeps: int = _p(1, "Physics substeps per iteration (each of "
+                       "pymunk_steps/substeps)", "", lo=1, paper=False)
+    solver_mode: str = _p("baseline", "pymunk contact solver: 'baseline' or "
+                          "'auto' (SIMD, pymunk >= 7.4)", "",
+                          choices=("baseline", "auto"), paper=False)
+    division_angle: float = _p(4.0, "Largest random turn of each daughter at "
+                               "division", "degrees", lo=0.0, hi=90.0, paper=False)
+    washout_margin: float = _p(10.0, "A cell whose centre comes within this "
+                               "distance of an open boundary is washed out",
+                               "lattice units", lo=0.0, paper=False)
+    um_per_unit: float = _p(0.1, "Micrometres per lattice unit (default: a cell "
+                            "of full width 2*width=10 is 1 um wide)", "um",
+                            lo=0.0, lo_open=True, paper=False)
+
+    # ------------------------------------------------------------------
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            _check(f, value)
+            kind = _kind(f)
+            if kind in (int, float) and type(value) is not kind:
+                object.__setattr__(self, f.name, kind(value))  # 30.0 -> 30, 5 -> 5.0
+        if self.length <= 2 * self.width:
+            raise ParameterError(
+                f"length={self.length:g} must be greater than 2*width="
+                f"{2 * self.width:g}: a rod is at least as long as it is wide "
+                "(accepted: length in (2*width, inf))")
+
+    # --- derived ------------------------------------------------------
+    @property
+    def Gt(self) -> float:  # noqa: N802 - the paper's name
+        """Doubling time in iterations: ``length * growth_speed``."""
+        return self.length * self.growth_speed
+
+    @property
+    def iterations_per_minute(self) -> float:
+        """Iterations per simulated minute: ``Gt / real_Gt``."""
+        return self.Gt / self.real_Gt
+
+    @property
+    def cell_density(self) -> float:
+        """Mass per unit area, so that a cell at birth length has ``bac_mass``."""
+        return self.bac_mass / rod_area(self.width, self.length)
+
+    @property
+    def program_dt(self) -> float:
+        """ODE time integrated per iteration: ``network_steps / Gt``."""
+        return self.network_steps / self.Gt
+
+    def minutes_to_iterations(self, minutes: float) -> int:
+        """Number of whole iterations in ``minutes`` simulated minutes."""
+        return int(round(minutes * self.iterations_per_minute))
+
+    # --- construction -------------------------------------------------
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        """Names of all settable parameters."""
+        return tuple(f.name for f in dataclasses.fields(cls))
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], base: Parameters | None = None
+                     ) -> Parameters:
+        """Build from a mapping of overrides; unknown names are refused."""
+        base = base or cls()
+        known = set(cls.names())
+        for name in values:
+            if name not in known:
+                if name in ("Gt", "iterations_per_minute", "cell_density", "program_dt"):
+                    raise ParameterError(
+                        f"{name} is derived (Gt = length*growth_speed, iterations per "
+                        "minute = Gt/real_Gt); set length, growth_speed or real_Gt")
+                raise ParameterError(
+                    f"unknown parameter {name!r}; accepted names: {', '.join(sorted(known))}")
+        return dataclasses.replace(base, **dict(values))
+
+    def replace(self, **changes: Any) -> Parameters:
+        """A copy with some parameters changed (validated)."""
+        return Parameters.from_mapping(changes, base=self)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain mapping of all parameters (JSON-serialisable)."""
+        return dataclasses.asdict(self)
+
+    @staticmethod
+    def parse_assignment(text: str) -> tuple[str, Any]:
+        """Parse ``NAME=VALUE`` (as given to ``--set``) into a typed pair."""
+        if "=" not in text:
+            raise ParameterError(f"--set expects NAME=VALUE, got {text!r}")
+        name, raw = (s.strip() for s in text.split("=", 1))
+        fields = {f.name: f for f in dataclasses.fields(Parameters)}
+        if name not in fields:
+            Parameters.from_mapping({name: raw})  # raises with the right message
+        kind = _kind(fields[name])
+        try:
+            if kind is bool:
+                low = raw.lower()
+                if low not in ("true", "false", "1", "0", "yes", "no"):
+                    raise ValueError(raw)
+                value: Any = low in ("true", "1", "yes")
+            elif kind is int:
+                value = int(raw)
+            elif kind is float:
+                value = float(raw)
+            else:
+                value = raw
+        except ValueError:
+            raise ParameterError(
+                f"{name}={raw!r} is not valid: expected "
+                f"{_range_text(fields[name].metadata, kind)}") from None
+        return name, value
+
+
+def rod_area(width: float, length: float) -> float:
+    """Area of a rounded rod of radius ``width`` and tip-to-tip ``length``."""
+    return 2.0 * width * (length - 2.0 * width) + math.pi * width * width
+
+
+def _kind(f: dataclasses.Field) -> type:
+    return type(f.default)
+
+
+def _check(f: dataclasses.Field, value: Any) -> None:
+    meta, kind, name = f.metadata, _kind(f), f.name
+    accepted = _range_text(meta, kind)
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ParameterError(f"{name}={value!r} has the wrong type: expected {accepted}")
+        return
+    if kind is str:
+        if not isinstance(value, str) or value not in meta["choices"]:
+            raise ParameterError(f"{name}={value!r} is not accepted: expected {accepted}")
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{name}={value!r} has the wrong type: expected {accepted}")
+    if kind is int and not (isinstance(value, int) or float(value).is_integer()):
+        raise ParameterError(f"{name}={value!r} is not an integer: expected {accepted}")
+    if not math.isfinite(value):
+        raise ParameterError(f"{name}={value!r} is not finite: expected {accepted}")
+    lo, hi = meta["lo"], meta["hi"]
+    if lo is not None and (value < lo or (meta["lo_open"] and value == lo)):
+        raise ParameterError(f"{name}={value!r} is out of range: expected {accepted}")
+    if hi is not None and (value > hi or (meta["hi_open"] and value == hi)):
+        raise ParameterError(f"{name}={value!r} is out of range: expected {accepted}")
+
+
+def _table() -> list[tuple[str, str, str, str]]:
+    rows = []
+    for f in dataclasses.fields(Parameters):
+        rows.append((f.name, repr(f.default), f.metadata["unit"], f.metadata["doc"]))
+    return rows
+
+
+#: (name, default, unit, description) for every parameter, for docs and the CLI.
+PARAMETER_TABLE = _table()

@@ -1,0 +1,505 @@
+"""The simulator: one iteration of the DiSCUS model, written out in one place.
+
+:meth:`Simulator.step` is the model.  Each stage is a method named after it,
+called in the order of MODEL.md, and only when the scene uses that effect:
+
+1. springs      pili count down; finished ones are removed (conjugation)
+2. program      intracellular ODE of plasmid carriers (program)
+3. division     full-length, non-conjugating cells split (division)
+4. elongation   every ``growth_speed`` iterations, unpressured cells gain one
+                lattice unit at a random pole (growth)
+5. conjugation  Bernoulli trials for all eligible cells at once; mates among
+                current contacts (conjugation)
+6. wash-out     non-conjugating cells at open boundaries leave (washout)
+7. physics      the pymunk step (always)
+
+Cell state lives in :class:`~conjugation_env.sim.cells.CellTable` rows; the
+pymunk bodies (:class:`~conjugation_env.sim.world.World`) are their physics
+view, read and written in bulk.  Per-cell Python work happens only for events
+(a division, a new pilus, a washed-out cell) and for the in-place resize of
+the cells that grow (pymunk has no bulk shape API), never per cell per
+iteration.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import pymunk
+
+from .cells import (DONOR, NO_PARTNER, RECIPIENT, ROLE_NAMES, TRANSCONJUGANT, CellTable,
+                    Ledger)
+from .params import Parameters
+from .programs import PROGRAMS, Program
+from .scene import Population, Scene
+from .world import World
+
+__all__ = ["Simulator", "STAGES", "PlacementError"]
+
+#: Stage names, in iteration order (keys of :attr:`Simulator.timings`).
+STAGES = ("springs", "program", "division", "elongation", "conjugation", "washout",
+          "physics")
+#: Which scene effect turns each optional stage on.
+STAGE_EFFECT = {"springs": "conjugation", "program": "program", "division": "division",
+                "elongation": "growth", "conjugation": "conjugation", "washout": "washout"}
+#: Gap left between the two daughters at division (fraction of ``width``).
+DIVISION_GAP = 0.05
+
+
+class PlacementError(ValueError):
+    """An initial population cannot be placed as the scene asks."""
+
+
+class Simulator:
+    """A population of rod-shaped cells in a scene, stepped one iteration at a time.
+
+    Parameters
+    ----------
+    scene:
+        The scene (geometry, populations, effects).
+    params:
+        Parameters; default: the scene's parameters.
+    seed:
+        Seed of the simulator's random generator (placement, poles, division
+        angles, conjugation trials and mate choice all draw from it).
+    program:
+        An intracellular program instance; default: the scene's named one.
+    """
+
+    def __init__(self, scene: Scene, params: Parameters | None = None, seed: int = 0,
+                 program: Program | None = None, *, _populate: bool = True) -> None:
+        self.scene = scene
+        self.params = params if params is not None else scene.build_parameters()
+        if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+            raise ValueError(f"seed={seed!r}: expected an integer >= 0")
+        self.seed = int(seed)
+        self.rng = np.random.default_rng(self.seed)
+        self.effects = scene.effects
+        if program is None and scene.program is not None:
+            program = PROGRAMS[scene.program]()
+        self.program = program if "program" in self.effects else None
+        n_species = len(self.program.species) if self.program is not None else 0
+        self.cells = CellTable(n_species)
+        self.ledger = Ledger()
+        self.world = World(self.params, scene)
+        self.iteration = 0
+        #: Seconds spent in each stage since construction (only active stages grow).
+        self.timings: dict[str, float] = dict.fromkeys(STAGES, 0.0)
+        self.active_stages = tuple(s for s in STAGES
+                                   if s == "physics" or STAGE_EFFECT[s] in self.effects)
+        # pili: one entry per active spring
+        self._springs: list[pymunk.DampedSpring] = []
+        self.spring_cells = np.zeros((0, 2), dtype=np.int64)  # cell ids
+        self.spring_remaining = np.zeros(0, dtype=np.int64)  # iterations left
+        self.row_of_id = np.full(64, -1, dtype=np.int64)
+        #: Cumulative number of conjugation events (new transconjugants).
+        self.conjugations = 0
+        self._boundaries = self._open_boundaries()
+        if _populate:
+            self._populate()
+
+    # ======================================================================
+    # The iteration
+    # ======================================================================
+    def step(self) -> None:
+        """Advance one iteration: the model's seven stages in order."""
+        t = time.perf_counter
+        timings, effects = self.timings, self.effects
+        t0 = t()
+        if "conjugation" in effects:
+            self._update_springs()                  # 1. springs
+            t1 = t()
+            timings["springs"] += t1 - t0
+            t0 = t1
+        if self.program is not None:
+            self._run_program()                     # 2. program
+            t1 = t()
+            timings["program"] += t1 - t0
+            t0 = t1
+        if "division" in effects:
+            self._divide()                          # 3. division
+            t1 = t()
+            timings["division"] += t1 - t0
+            t0 = t1
+        if "growth" in effects:
+            self._elongate()                        # 4. elongation
+            t1 = t()
+            timings["elongation"] += t1 - t0
+            t0 = t1
+        if "conjugation" in effects:
+            self._conjugate()                       # 5. conjugation
+            t1 = t()
+            timings["conjugation"] += t1 - t0
+            t0 = t1
+        if "washout" in effects:
+            self._wash_out()                        # 6. wash-out
+            t1 = t()
+            timings["washout"] += t1 - t0
+            t0 = t1
+        self.world.step()                           # 7. physics
+        self.cells.column("age")[:] += 1
+        self.iteration += 1
+        timings["physics"] += t() - t0
+
+    def run(self, iterations: int) -> None:
+        """Step ``iterations`` times."""
+        for _ in range(int(iterations)):
+            self.step()
+
+    # --- 1. springs ---------------------------------------------------------
+    def _update_springs(self) -> None:
+        """Count pili down; remove finished ones and free both cells."""
+        if len(self.spring_remaining) == 0:
+            return
+        self.spring_remaining -= 1
+        done = np.flatnonzero(self.spring_remaining <= 0)
+        if len(done):
+            self._remove_springs(done)
+
+    def _remove_springs(self, idx: np.ndarray) -> None:
+        conj = self.cells.conjugating
+        for k in idx:
+            self.world.space.remove(self._springs[k])
+            for cid in self.spring_cells[k]:
+                conj[self.row_of_id[cid]] = False
+        keep = np.ones(len(self._springs), dtype=bool)
+        keep[idx] = False
+        self._springs = [s for s, kept in zip(self._springs, keep, strict=True) if kept]
+        self.spring_cells = self.spring_cells[keep]
+        self.spring_remaining = self.spring_remaining[keep]
+
+    # --- 2. program -------------------------------------------------------------
+    def _run_program(self) -> None:
+        """Integrate the program of every plasmid carrier by ``network_steps/Gt``."""
+        carriers = np.flatnonzero(self.cells.plasmid)
+        if len(carriers) == 0:
+            return
+        state = self.cells.program
+        state[carriers] = self.program.advance(state[carriers], self.params.program_dt,
+                                               self.params.network_substeps)
+
+    # --- 3. division ------------------------------------------------------------
+    def _divide(self) -> None:
+        """Split every full-length, non-conjugating cell into two birth-length daughters."""
+        cells, p = self.cells, self.params
+        ready = np.flatnonzero((cells.elongation >= p.length) & ~cells.conjugating)
+        if len(ready) == 0:
+            return
+        world = self.world
+        pos = world.positions()[ready].copy()
+        ang = world.angles()[ready].copy()
+        vel = world.velocities()[ready].copy()
+        omega = world.angular_velocities()[ready].copy()
+        extent = p.length + cells.elongation[ready]
+        turn = self.rng.uniform(-1.0, 1.0, size=(len(ready), 2)) * math.radians(
+            p.division_angle)
+        offset = 0.5 * (extent - p.length) + 0.5 * DIVISION_GAP * p.width
+        for k, row in enumerate(ready):
+            mother = int(cells.id[row])
+            axis = np.array([math.cos(ang[k]), math.sin(ang[k])])
+            centres = (pos[k] - offset[k] * axis, pos[k] + offset[k] * axis)
+            daughters = []
+            for side in (0, 1):
+                cid = self._new_id(parent=mother, strain=int(cells.strain[row]))
+                daughters.append(cid)
+                x, y = centres[side]
+                a = ang[k] + turn[k, side]
+                if side == 0:       # the mother's body becomes daughter A
+                    body = world.bodies[row]
+                    body.position = (x, y)
+                    body.angle = a
+                    world.set_length(row, p.length)
+                    world._changed()
+                    new_row = row
+                else:               # daughter B is a new body, same velocity
+                    world.add_cell(x, y, a, p.length, tuple(vel[k]), float(omega[k]))
+                    new_row = cells.append()
+                    cells.copy_row(row, new_row)
+                cells.id[new_row] = cid
+                cells.parent[new_row] = mother
+                cells.elong_a[new_row] = 0
+                cells.elong_b[new_row] = 0
+                cells.age[new_row] = 0
+                self.row_of_id[cid] = new_row
+            self.ledger.divided(mother, (daughters[0], daughters[1]),
+                                int(cells.role[row]), self.iteration)
+            self.row_of_id[mother] = -1
+        self._check_order()
+
+    # --- 4. elongation ----------------------------------------------------------
+    def _elongate(self) -> None:
+        """Every ``growth_speed`` iterations, cells under ``max_overlap`` grow one unit."""
+        p = self.params
+        if (self.iteration + 1) % p.growth_speed != 0 or self.cells.n == 0:
+            return
+        cells, world = self.cells, self.world
+        pressure = world.touching_counts()
+        full = cells.elongation >= math.ceil(p.length)
+        grow = np.flatnonzero((pressure < p.max_overlap) & ~full)
+        if len(grow) == 0:
+            return
+        pole_b = self.rng.random(len(grow)) < 0.5
+        cells.elong_a[grow[~pole_b]] += 1
+        cells.elong_b[grow[pole_b]] += 1
+        # the rod keeps its far tip: the centre moves half a unit toward the new growth
+        xy = world.positions().copy()
+        sign = np.where(pole_b, 0.5, -0.5)
+        ang = world.angles()[grow]
+        xy[grow, 0] += sign * np.cos(ang)
+        xy[grow, 1] += sign * np.sin(ang)
+        new_length = p.length + cells.elongation[grow]
+        for row, total in zip(grow.tolist(), new_length.tolist(), strict=True):
+            world.set_length(row, total)
+        world.set_positions(xy)
+
+    # --- 5. conjugation ---------------------------------------------------------
+    def _conjugate(self) -> None:
+        """One Bernoulli trial per eligible cell; successes pick a touching mate."""
+        cells, p = self.cells, self.params
+        may_donate = cells.role == DONOR
+        if p.transconjugants_donate:
+            may_donate = may_donate | (cells.role == TRANSCONJUGANT)
+        eligible = np.flatnonzero(cells.plasmid & ~cells.conjugating & may_donate
+                                  & (cells.elongation > p.cell_infancy * p.length))
+        if len(eligible) == 0:
+            return
+        role, partner = cells.role[eligible], cells.partner[eligible]
+        prob = np.where(role == DONOR, p.p_d, np.where(partner == DONOR, p.p_t1, p.p_t2))
+        success = eligible[self.rng.random(len(eligible)) < prob]
+        if len(success) == 0:
+            return
+        ra, rb, _ = self.world.contacts()
+        cell_pair = (ra >= 0) & (rb >= 0)
+        ra, rb = ra[cell_pair], rb[cell_pair]
+        is_success = np.zeros(cells.n, dtype=bool)
+        is_success[success] = True
+        sel = is_success[ra] | is_success[rb]
+        ra, rb = ra[sel], rb[sel]
+        for row in success.tolist():
+            # pymunk lists contacts in a memory-dependent order: sort for determinism
+            mates = np.sort(np.concatenate([rb[ra == row], ra[rb == row]]))
+            if len(mates) == 0:
+                continue
+            mate = int(mates[self.rng.integers(len(mates))])
+            if cells.conjugating[row] or cells.conjugating[mate] or cells.plasmid[mate]:
+                continue  # busy, or entry exclusion
+            self._start_conjugation(row, mate)
+
+    def _start_conjugation(self, donor_row: int, mate_row: int) -> None:
+        cells, p, world = self.cells, self.params, self.world
+        self._springs.append(world.add_pilus(donor_row, mate_row))
+        self.spring_cells = np.vstack([self.spring_cells,
+                                       [[cells.id[donor_row], cells.id[mate_row]]]])
+        self.spring_remaining = np.append(self.spring_remaining, p.c_time)
+        cells.conjugating[donor_row] = True
+        cells.conjugating[mate_row] = True
+        cells.plasmid[mate_row] = True
+        cells.role[mate_row] = TRANSCONJUGANT
+        cells.partner[mate_row] = cells.role[donor_row]
+        if cells.n_species:
+            cells.program[mate_row] = 0.0  # the plasmid is copied, not the state
+        self.conjugations += 1
+
+    # --- 6. wash-out ------------------------------------------------------------
+    def _wash_out(self) -> None:
+        """Remove non-conjugating cells within ``washout_margin`` of an open boundary."""
+        if self.cells.n == 0:
+            return
+        xy = self.world.positions()
+        m = self.params.washout_margin
+        x, y = xy[:, 0], xy[:, 1]
+        out = np.zeros(len(x), dtype=bool)
+        for side, lo, hi in self._boundaries:
+            if side == "left":
+                out |= (x < m) & (y >= lo) & (y <= hi)
+            elif side == "right":
+                out |= (x > self.scene.width - m) & (y >= lo) & (y <= hi)
+            elif side == "bottom":
+                out |= (y < m) & (x >= lo) & (x <= hi)
+            else:
+                out |= (y > self.scene.height - m) & (x >= lo) & (x <= hi)
+        out &= ~self.cells.conjugating
+        rows = np.flatnonzero(out)
+        if len(rows) == 0:
+            return
+        for row in rows[::-1].tolist():  # descending: the moved last row is never removed
+            cid = int(self.cells.id[row])
+            self.ledger.washed_out(cid, int(self.cells.role[row]), self.iteration)
+            self.row_of_id[cid] = -1
+            self.world.remove_row(row)
+            self.cells.swap_remove(row)
+            if row < self.cells.n:
+                self.row_of_id[self.cells.id[row]] = row
+        self._check_order()
+
+    def _open_boundaries(self) -> tuple[tuple[str, float, float], ...]:
+        return tuple((b.side, b.lo, b.hi) for b in self.scene.open_boundaries)
+
+    # ======================================================================
+    # Population
+    # ======================================================================
+    def _new_id(self, parent: int, strain: int) -> int:
+        cid = self.ledger.new_cell(parent, strain, self.iteration)
+        if cid >= len(self.row_of_id):
+            grown = np.full(2 * len(self.row_of_id), -1, dtype=np.int64)
+            grown[: len(self.row_of_id)] = self.row_of_id
+            self.row_of_id = grown
+        return cid
+
+    def add_cell(self, x: float, y: float, angle: float, role: int, strain: int = 0,
+                 elongation: tuple[int, int] = (0, 0)) -> int:
+        """Place one new cell (centre ``x, y``, axis ``angle`` in radians); returns its id."""
+        if role not in (DONOR, RECIPIENT, TRANSCONJUGANT):
+            raise ValueError(f"role={role!r}: expected 0 (donor), 1 (recipient) or "
+                             "2 (transconjugant)")
+        p = self.params
+        if not (0 <= x <= self.scene.width and 0 <= y <= self.scene.height):
+            raise PlacementError(f"cell centre ({x:g}, {y:g}) lies outside the domain "
+                                 f"[0, {self.scene.width:g}] x [0, {self.scene.height:g}]")
+        cid = self._new_id(parent=-1, strain=strain)
+        self.world.add_cell(x, y, angle, p.length + sum(elongation))
+        plasmid = role != RECIPIENT
+        row = self.cells.append(
+            id=cid, strain=strain, role=role, plasmid=plasmid,
+            partner=DONOR if role == TRANSCONJUGANT else NO_PARTNER,
+            elong_a=elongation[0], elong_b=elongation[1],
+            age=sum(elongation) * p.growth_speed)
+        if self.program is not None and role == DONOR:
+            self.cells.program[row] = self.program.initial_state()
+        self.row_of_id[cid] = row
+        return cid
+
+    def _populate(self) -> None:
+        placed: list[tuple[float, float, float]] = []  # (x, y, radius) of bounding circles
+        strains = self.scene.strains
+        for i, pop in enumerate(self.scene.populations):
+            count = pop.count
+            if count is None:
+                if pop.role == DONOR:
+                    count = self.params.number_donors
+                elif pop.role == RECIPIENT:
+                    count = self.params.number_recipients
+                else:
+                    raise PlacementError(f"populations[{i}]: a transconjugant population "
+                                         "needs an explicit count")
+            self._place(i, pop, count, strains.index(pop.strain), placed)
+        self._check_order()
+
+    def _place(self, index: int, pop: Population, count: int, strain: int,
+               placed: list[tuple[float, float, float]]) -> None:
+        p, rng = self.params, self.rng
+        x0, y0, x1, y1 = pop.region
+        cycle = math.ceil(p.length)
+        if pop.elongation == "random":
+            total = rng.integers(0, cycle, size=count)
+        else:
+            total = np.zeros(count, dtype=np.int64)
+        split = rng.integers(0, total + 1)
+        if pop.placement == "lattice":
+            angle = math.radians(pop.orientation or 0.0)
+            extent = p.length + cycle + DIVISION_GAP * p.width
+            pitch = 2 * p.width + DIVISION_GAP * p.width
+            ax = np.array([math.cos(angle), math.sin(angle)])
+            nx = np.array([-ax[1], ax[0]])
+            span_a = abs((x1 - x0) * ax[0]) + abs((y1 - y0) * ax[1])
+            span_n = abs((x1 - x0) * nx[0]) + abs((y1 - y0) * nx[1])
+            ncol, nrow = int(span_a // extent), int(span_n // pitch)
+            if ncol * nrow < count:
+                raise PlacementError(
+                    f"populations[{index}]: a lattice of {count} cells does not fit in "
+                    f"region {list(pop.region)} (room for {ncol * nrow})")
+            centre = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
+            k = np.arange(count)
+            col, row = k % ncol, k // ncol
+            xy = (centre + ((col - (ncol - 1) / 2) * extent)[:, None] * ax
+                  + ((row - (nrow - 1) / 2) * pitch)[:, None] * nx)
+            for j in range(count):
+                self.add_cell(float(xy[j, 0]), float(xy[j, 1]), angle, pop.role, strain,
+                              (int(split[j]), int(total[j] - split[j])))
+            return
+        for j in range(count):
+            radius = 0.5 * (p.length + total[j])
+            for _ in range(10_000):
+                x, y = rng.uniform(x0, x1), rng.uniform(y0, y1)
+                if all((x - a) ** 2 + (y - b) ** 2 >= (radius + r) ** 2 for a, b, r in placed):
+                    break
+            else:
+                raise PlacementError(
+                    f"populations[{index}]: cannot place {count} non-overlapping cells in "
+                    f"region {list(pop.region)}; enlarge it or use placement = 'lattice'")
+            angle = (rng.uniform(0, 2 * math.pi) if pop.orientation is None
+                     else math.radians(pop.orientation))
+            placed.append((x, y, radius))
+            self.add_cell(x, y, angle, pop.role, strain,
+                          (int(split[j]), int(total[j] - split[j])))
+
+    def _check_order(self) -> None:
+        """Keep rows aligned with pymunk's body order (reorder if it ever differs)."""
+        order = self.world.reset_order_check()
+        if order is not None:
+            self.cells.reorder(order)
+            self.row_of_id[self.cells.id] = np.arange(self.cells.n)
+
+    # ======================================================================
+    # Read-outs
+    # ======================================================================
+    @property
+    def minutes(self) -> float:
+        """Simulated time (minutes)."""
+        return self.iteration / self.params.iterations_per_minute
+
+    def counts(self) -> dict[str, int]:
+        """Living cells by role, and in total."""
+        role = self.cells.role
+        out = {name: int(np.count_nonzero(role == k)) for k, name in enumerate(ROLE_NAMES)}
+        out["total"] = self.cells.n
+        return out
+
+    @property
+    def Y(self) -> float:  # noqa: N802 - the paper's name
+        """Conjugation frequency Y = T/(R+T) of the living cells (0 when R+T = 0)."""
+        c = self.counts()
+        rt = c["recipient"] + c["transconjugant"]
+        return c["transconjugant"] / rt if rt else 0.0
+
+    def timing_report(self) -> dict[str, float]:
+        """Seconds per stage so far (inactive stages are absent)."""
+        return {s: self.timings[s] for s in self.active_stages}
+
+    def check_invariants(self) -> None:
+        """Raise ``AssertionError`` if the bookkeeping disagrees with itself."""
+        cells, ledger = self.cells, self.ledger
+        alive_ids = np.flatnonzero(ledger.column("fate") == 0)
+        assert np.array_equal(np.sort(cells.id), alive_ids), "living rows != ledger"
+        assert np.all(self.row_of_id[cells.id] == np.arange(cells.n)), "row_of_id stale"
+        assert len(self.world.bodies) == cells.n, "bodies != rows"
+        in_spring = np.zeros(cells.n, dtype=bool)
+        if len(self.spring_cells):
+            rows = self.row_of_id[self.spring_cells]
+            assert np.all(rows >= 0), "a pilus holds a dead cell"
+            in_spring[rows.ravel()] = True
+        assert np.array_equal(in_spring, cells.conjugating), "conjugating != pili"
+        assert np.all(cells.plasmid == (cells.role != RECIPIENT)), "plasmid != role"
+
+    def snapshot(self, path, extra: Mapping[str, Any] | None = None):
+        """Write the whole state to ``path`` (see :mod:`.snapshot`); returns the path."""
+        from .snapshot import save_snapshot
+
+        return save_snapshot(self, path, extra)
+
+    @classmethod
+    def restore(cls, path, program: Program | None = None) -> Simulator:
+        """A simulator continuing from a snapshot file."""
+        from .snapshot import load_snapshot
+
+        return load_snapshot(path, program)[0]
+
+    def describe(self) -> Mapping[str, Any]:
+        """A short summary (for logs and the CLI)."""
+        return {"iteration": self.iteration, "minutes": round(self.minutes, 3),
+                **self.counts(), "Y": self.Y, "conjugations": self.conjugations,
+                **{f"ledger_{k}": v for k, v in self.ledger.counts().items()}}

@@ -1,0 +1,180 @@
+"""Snapshot and restore of the whole simulator state, without pickle.
+
+A snapshot is one ``.npz`` file (``numpy.savez_compressed``, loaded with
+``allow_pickle=False``) holding the cell rows, the ledger, the body states
+(position, angle, velocity, angular velocity), the pili with their remaining
+time, and a JSON document (stored as bytes) with the format version, package
+version, scene, parameters, seed, iteration, random-generator state and any
+extra data the caller adds (e.g. the metrics so far).
+
+Bit-identical continuation: pymunk keeps solver caches (contact impulses used
+for warm starting, the bounding-box tree) that no public API can restore.
+Taking a snapshot therefore *rebuilds the live space* from exactly the arrays
+that were saved, the same way :func:`load_snapshot` builds it.  A run that
+takes a snapshot at iteration k and goes on, and a run restored from that
+snapshot, then continue bit for bit identically.  (A run that takes no
+snapshot at k differs from both in rounding only: the contact solver restarts
+cold at a rebuild.)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import zipfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .io import atomic_path
+from .params import ParameterError, Parameters
+from .programs import PROGRAMS, Program
+from .scene import SceneError, scene_from_mapping
+
+__all__ = ["SnapshotError", "FORMAT", "FORMAT_VERSION", "snapshot_state", "save_snapshot",
+           "load_snapshot", "rebuild"]
+
+FORMAT = "conjugation_env.snapshot"
+FORMAT_VERSION = 1
+
+
+class SnapshotError(ValueError):
+    """A snapshot file is unreadable, truncated, corrupt or of another version."""
+
+
+def snapshot_state(sim, extra: Mapping[str, Any] | None = None
+                   ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The full state as ``(meta, arrays)``; rebuilds ``sim``'s space from them."""
+    from .. import __version__
+
+    world = sim.world
+    arrays = sim.cells.to_arrays("cell_")
+    arrays.update(sim.ledger.to_arrays("ledger_"))
+    n = sim.cells.n
+    arrays["body_position"] = world.positions().copy() if n else np.zeros((0, 2))
+    arrays["body_angle"] = world.angles().copy() if n else np.zeros(0)
+    arrays["body_velocity"] = world.velocities().copy() if n else np.zeros((0, 2))
+    arrays["body_angular_velocity"] = (world.angular_velocities().copy() if n
+                                       else np.zeros(0))
+    arrays["spring_cells"] = sim.spring_cells.copy()
+    arrays["spring_remaining"] = sim.spring_remaining.copy()
+    program = None
+    if sim.program is not None:
+        program = next((k for k, v in PROGRAMS.items() if type(sim.program) is v), None)
+    meta = {
+        "format": FORMAT, "format_version": FORMAT_VERSION, "package_version": __version__,
+        "scene_name": sim.scene.name, "scene": _jsonable(sim.scene.source),
+        "parameters": sim.params.to_dict(), "seed": sim.seed, "iteration": sim.iteration,
+        "conjugations": sim.conjugations, "rng": sim.rng.bit_generator.state,
+        "program": program, "program_fields": (dataclasses.asdict(sim.program)
+                                               if dataclasses.is_dataclass(sim.program)
+                                               else None),
+        "timings": sim.timings, "extra": dict(extra or {}),
+    }
+    rebuild(sim, arrays)
+    return meta, arrays
+
+
+def save_snapshot(sim, path: str | Path, extra: Mapping[str, Any] | None = None) -> Path:
+    """Write a snapshot of ``sim`` to ``path`` atomically (see the module docstring)."""
+    meta, arrays = snapshot_state(sim, extra)
+    blob = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, meta=blob, **arrays)
+    return Path(path)
+
+
+def load_snapshot(path: str | Path, program: Program | None = None):
+    """Read a snapshot; returns ``(simulator, extra)``.
+
+    Raises :class:`SnapshotError` for a missing, truncated, corrupt or
+    incompatible file.
+    """
+    from .simulator import Simulator
+
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            data = {k: npz[k] for k in npz.files}
+    except FileNotFoundError:
+        raise SnapshotError(f"snapshot {path}: no such file") from None
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError) as e:
+        raise SnapshotError(f"snapshot {path}: unreadable or truncated ({e})") from None
+    if "meta" not in data:
+        raise SnapshotError(f"snapshot {path}: not a conjugation_env snapshot (no meta)")
+    try:
+        meta = json.loads(bytes(data.pop("meta")).decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise SnapshotError(f"snapshot {path}: corrupt metadata ({e})") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise SnapshotError(f"snapshot {path}: not a conjugation_env snapshot")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise SnapshotError(f"snapshot {path}: format version {meta.get('format_version')!r}"
+                            f", this version reads {FORMAT_VERSION}")
+    try:
+        scene = scene_from_mapping(meta["scene"], name=meta["scene_name"])
+        scene = dataclasses.replace(scene, name=meta["scene_name"])
+        params = Parameters.from_mapping(meta["parameters"])
+        if program is None and meta.get("program"):
+            cls = PROGRAMS[meta["program"]]
+            program = cls(**meta["program_fields"]) if meta.get("program_fields") else cls()
+        if "program" in scene.effects and program is None:
+            raise SnapshotError(f"snapshot {path}: its program is not registered; pass "
+                                "program=")
+        sim = Simulator(scene, params, seed=int(meta["seed"]), program=program,
+                        _populate=False)
+        sim.iteration = int(meta["iteration"])
+        sim.conjugations = int(meta["conjugations"])
+        sim.rng.bit_generator.state = meta["rng"]
+        sim.timings.update(meta.get("timings", {}))
+        sim.cells.load_arrays(data, "cell_")
+        sim.ledger.load_arrays(data, "ledger_")
+        rebuild(sim, data)
+        sim.check_invariants()
+    except SnapshotError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError, AssertionError, SceneError,
+            ParameterError) as e:
+        raise SnapshotError(f"snapshot {path}: inconsistent content ({type(e).__name__}: "
+                            f"{e})") from None
+    return sim, meta.get("extra", {})
+
+
+def rebuild(sim, arrays: Mapping[str, np.ndarray]) -> None:
+    """Replace ``sim``'s space with one built from ``arrays`` (rows in order)."""
+    from .world import World
+
+    world = World(sim.params, sim.scene)
+    p = sim.params
+    elong = (np.asarray(arrays["cell_elong_a"], dtype=np.int64)
+             + np.asarray(arrays["cell_elong_b"], dtype=np.int64))
+    pos, ang = arrays["body_position"], arrays["body_angle"]
+    vel, omega = arrays["body_velocity"], arrays["body_angular_velocity"]
+    n = len(elong)
+    if not (len(pos) == len(ang) == len(vel) == len(omega) == n == sim.cells.n):
+        raise ValueError("body arrays and cell rows differ in length")
+    for k in range(n):
+        world.add_cell(float(pos[k, 0]), float(pos[k, 1]), float(ang[k]),
+                       float(p.length + elong[k]), (float(vel[k, 0]), float(vel[k, 1])),
+                       float(omega[k]))
+    world.state()
+    sim.world = world
+    ids = sim.cells.id
+    size = max(64, sim.ledger.n)
+    sim.row_of_id = np.full(size, -1, dtype=np.int64)
+    sim.row_of_id[ids] = np.arange(n)
+    sim.spring_cells = np.asarray(arrays["spring_cells"], dtype=np.int64).reshape(-1, 2)
+    sim.spring_remaining = np.asarray(arrays["spring_remaining"], dtype=np.int64).copy()
+    sim._springs = []
+    for a, b in sim.spring_cells:
+        ra, rb = sim.row_of_id[a], sim.row_of_id[b]
+        if ra < 0 or rb < 0:
+            raise ValueError(f"pilus between cells {a} and {b}, not both alive")
+        sim._springs.append(world.add_pilus(int(ra), int(rb)))
+
+
+def _jsonable(obj: Any) -> Any:
+    return json.loads(json.dumps(obj))

@@ -1,0 +1,271 @@
+"""The physics view of the cell rows: a pymunk 7 space of rounded rods.
+
+Each living cell is one dynamic body carrying one ``Segment`` shape of radius
+``width`` (a rounded rod).  Its body-local frame has the rod's centre at the
+origin and its axis along +x, so a pilus anchored at (0, 0) is anchored at the
+cell centre.  Mass follows a constant density (``Parameters.cell_density``).
+
+Body rows are kept in pymunk's native body order, so bulk reads and writes
+with :mod:`pymunk.batch` map one-to-one onto the cell rows; removals use the
+same swap-with-last rule as pymunk, and the order is verified against the
+body ids after every change (falling back to a full reorder if it ever
+differs).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk
+import pymunk.batch as batch
+
+from .params import Parameters, rod_area
+from .scene import Scene
+
+__all__ = ["World"]
+
+BF = batch.BodyFields
+AF = batch.ArbiterFields
+_READ = BF.BODY_ID | BF.POSITION | BF.ANGLE | BF.VELOCITY | BF.ANGULAR_VELOCITY
+_ARB = AF.BODY_A_ID | AF.BODY_B_ID | AF.DISTANCE_1 | AF.DISTANCE_2 | AF.CONTACT_COUNT
+
+
+class World:
+    """A pymunk space with the scene's walls and one body per cell row."""
+
+    def __init__(self, params: Parameters, scene: Scene) -> None:
+        self.params = params
+        self.scene = scene
+        self.space = pymunk.Space()
+        self.space.iterations = params.iterations
+        self.space.damping = params.damping
+        self.space.solver_mode = (pymunk.SolverMode.AUTO if params.solver_mode == "auto"
+                                  else pymunk.SolverMode.BASELINE)
+        self.static_id = self.space.static_body.id
+        self.walls: list[pymunk.Shape] = []
+        for w in scene.walls:
+            s = pymunk.Segment(self.space.static_body, w.a, w.b, w.radius)
+            s.friction = params.bac_friction
+            self.walls.append(s)
+        for o in scene.obstacles:
+            s = pymunk.Circle(self.space.static_body, o.radius, o.center)
+            s.friction = params.bac_friction
+            self.walls.append(s)
+        if self.walls:
+            self.space.add(*self.walls)
+        self.bodies: list[pymunk.Body] = []
+        self.shapes: list[pymunk.Segment] = []
+        self.body_ids = np.zeros(0, dtype=np.uintp)
+        self._ids_list: list[int] = []
+        self._buf = batch.Buffer()
+        self._arb_buf = batch.Buffer()
+        layout = batch.get_body_layout(_READ)
+        self._stride = layout.float_stride
+        self._col = {f: layout[f][0] for f in (BF.POSITION, BF.ANGLE, BF.VELOCITY,
+                                                BF.ANGULAR_VELOCITY)}
+        alay = batch.get_arbiter_layout(_ARB)
+        self._arb_int_stride, self._arb_float_stride = alay.int_stride, alay.float_stride
+        self._arb_cols = (alay[AF.BODY_A_ID][0], alay[AF.BODY_B_ID][0],
+                          alay[AF.CONTACT_COUNT][0], alay[AF.DISTANCE_1][0],
+                          alay[AF.DISTANCE_2][0])
+        self._pos_layout = batch.get_body_layout(BF.POSITION)
+        self._state: np.ndarray | None = None
+        self._order_checked = True
+        self._sorted: tuple[np.ndarray, np.ndarray] | None = None
+
+    # --- shapes -----------------------------------------------------------
+    def rod_mass(self, total_length: float) -> float:
+        """Mass of a rod of tip-to-tip ``total_length`` at the cell density."""
+        return self.params.cell_density * rod_area(self.params.width, total_length)
+
+    def add_cell(self, x: float, y: float, angle: float, total_length: float,
+                 velocity: tuple[float, float] = (0.0, 0.0),
+                 angular_velocity: float = 0.0) -> None:
+        """Append a body for a new last row."""
+        body = pymunk.Body()
+        body.position = (x, y)
+        body.angle = angle
+        body.velocity = velocity
+        body.angular_velocity = angular_velocity
+        half = 0.5 * total_length - self.params.width
+        shape = pymunk.Segment(body, (-half, 0.0), (half, 0.0), self.params.width)
+        shape.mass = self.rod_mass(total_length)
+        shape.friction = self.params.bac_friction
+        self.space.add(body, shape)
+        self.bodies.append(body)
+        self.shapes.append(shape)
+        self._ids_list.append(body.id)
+        self._changed()
+
+    def set_length(self, row: int, total_length: float) -> None:
+        """Resize a rod in place (springs stay attached); mass follows the area."""
+        half = 0.5 * total_length - self.params.width
+        shape = self.shapes[row]
+        shape.unsafe_set_endpoints((-half, 0.0), (half, 0.0))
+        shape.mass = self.rod_mass(total_length)
+
+    def remove_row(self, row: int) -> None:
+        """Remove the body of ``row``; the last row moves into it (as in pymunk)."""
+        body, shape = self.bodies[row], self.shapes[row]
+        self.space.remove(body, shape)
+        for lst in (self.bodies, self.shapes, self._ids_list):
+            last = lst.pop()
+            if row < len(lst):
+                lst[row] = last
+        self._changed()
+
+    def add_pilus(self, row_a: int, row_b: int) -> pymunk.DampedSpring:
+        """Join two cell centres with a damped spring (the pilus) and return it."""
+        p = self.params
+        spring = pymunk.DampedSpring(self.bodies[row_a], self.bodies[row_b], (0.0, 0.0),
+                                     (0.0, 0.0), p.spring_rest_length, p.spring_stiffness,
+                                     p.spring_damping)
+        spring.max_bias = p.spring_bias_coefficient
+        self.space.add(spring)
+        return spring
+
+    def _changed(self) -> None:
+        self._state = None
+        self._order_checked = False
+        self._sorted = None
+
+    # --- bulk state -------------------------------------------------------
+    def state(self) -> np.ndarray:
+        """Body records ``(n, stride)`` in row order (cached until the next change).
+
+        Use :meth:`positions`, :meth:`angles`, :meth:`velocities` for columns.
+        """
+        if self._state is None:
+            buf = self._buf
+            buf.clear()
+            batch.get_space_bodies(self.space, _READ, buf)
+            ids = np.frombuffer(buf.int_buf(), dtype=np.uintp)
+            rec = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, self._stride)
+            n = len(self.bodies)
+            if len(ids) == n + 1 and ids[n] == self.static_id:
+                ids, rec = ids[:n], rec[:n]
+            else:
+                keep = ids != self.static_id
+                ids, rec = ids[keep], rec[keep]
+            if not self._order_checked:
+                self.body_ids = np.asarray(self._ids_list, dtype=np.uintp)
+                if not np.array_equal(ids, self.body_ids):
+                    raise _OrderMismatch(ids)
+                self._order_checked = True
+            self._state = rec
+        return self._state
+
+    def positions(self) -> np.ndarray:
+        """Cell centres ``(n, 2)`` (a view)."""
+        c = self._col[BF.POSITION]
+        return self.state()[:, c:c + 2]
+
+    def angles(self) -> np.ndarray:
+        """Cell axis angles ``(n,)`` in radians (a view)."""
+        c = self._col[BF.ANGLE]
+        return self.state()[:, c]
+
+    def velocities(self) -> np.ndarray:
+        """Cell velocities ``(n, 2)`` (a view)."""
+        c = self._col[BF.VELOCITY]
+        return self.state()[:, c:c + 2]
+
+    def angular_velocities(self) -> np.ndarray:
+        """Cell angular velocities ``(n,)`` (a view)."""
+        c = self._col[BF.ANGULAR_VELOCITY]
+        return self.state()[:, c]
+
+    def set_positions(self, xy: np.ndarray) -> None:
+        """Write all cell centres at once (rows in order)."""
+        n = len(self.bodies)
+        rec = np.empty((n + 1, 2))
+        rec[:n] = xy
+        rec[n] = self.space.static_body.position
+        buf = batch.Buffer()
+        buf.set_float_buf(np.ascontiguousarray(rec).ravel())
+        batch.set_space_bodies(self.space, BF.POSITION, buf)
+        self._state = None
+
+    def step(self) -> None:
+        """Advance the physics one iteration (``substeps`` pymunk steps)."""
+        sub = self.params.substeps
+        dt = self.params.pymunk_steps / sub
+        for _ in range(sub):
+            self.space.step(dt)
+        self._state = None
+
+    # --- contacts ---------------------------------------------------------
+    def _rows_of(self, ptr: np.ndarray) -> np.ndarray:
+        """Map body ids to rows (-1 for walls and anything not a cell)."""
+        if self._sorted is None:
+            ids = np.asarray(self._ids_list, dtype=np.uintp)
+            order = np.argsort(ids, kind="stable")
+            self._sorted = (ids[order], order)
+        keys, order = self._sorted
+        if len(keys) == 0:
+            return np.full(len(ptr), -1, dtype=np.intp)
+        pos = np.searchsorted(keys, ptr)
+        pos = np.minimum(pos, len(keys) - 1)
+        return np.where(keys[pos] == ptr, order[pos], -1)
+
+    def contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Current contacts from the last physics step.
+
+        Returns ``(row_a, row_b, depth)``: one entry per touching pair of
+        shapes, rows ``-1`` for a wall or column, and ``depth`` the deepest
+        penetration of the pair (lattice units, >= 0).  The order of the
+        pairs follows pymunk's arbiter cache, which depends on memory
+        addresses: sort before any order-dependent use.
+        """
+        buf = self._arb_buf
+        buf.clear()
+        batch.get_space_arbiters(self.space, _ARB, buf)
+        ints = np.frombuffer(buf.int_buf(), dtype=np.uintp).reshape(-1, self._arb_int_stride)
+        flts = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(
+            -1, self._arb_float_stride)
+        ca, cb, cc, d1, d2 = self._arb_cols
+        count = ints[:, cc]
+        touching = count > 0
+        dist = np.where(count > 1, np.minimum(flts[:, d1], flts[:, d2]), flts[:, d1])
+        ra = self._rows_of(ints[touching, ca])
+        rb = self._rows_of(ints[touching, cb])
+        return ra, rb, np.maximum(-dist[touching], 0.0)
+
+    def touching_counts(self) -> np.ndarray:
+        """Number of shapes (cells, walls, columns) touching each cell row."""
+        ra, rb, _ = self.contacts()
+        n = len(self.bodies)
+        return (np.bincount(ra[ra >= 0], minlength=n)
+                + np.bincount(rb[rb >= 0], minlength=n))
+
+    # --- whole-state ------------------------------------------------------
+    def reset_order_check(self) -> np.ndarray | None:
+        """Re-read the body order; return the new row order if it changed."""
+        try:
+            self.state()
+            return None
+        except _OrderMismatch as e:
+            index = {int(i): k for k, i in enumerate(self._ids_list)}
+            order = np.array([index[int(i)] for i in e.ids], dtype=np.intp)
+            self.bodies = [self.bodies[k] for k in order]
+            self.shapes = [self.shapes[k] for k in order]
+            self._ids_list = [self._ids_list[k] for k in order]
+            self._changed()
+            self.state()
+            return order
+
+
+class _OrderMismatch(RuntimeError):
+    def __init__(self, ids: np.ndarray) -> None:
+        super().__init__("pymunk body order differs from the row order")
+        self.ids = ids.copy()
+
+
+def unit_axis(angle: np.ndarray | float) -> np.ndarray:
+    """Unit vectors along rod axes for ``angle`` (radians)."""
+    a = np.asarray(angle, dtype=float)
+    return np.stack([np.cos(a), np.sin(a)], axis=-1)
+
+
+DEG = math.pi / 180.0
