@@ -144,7 +144,7 @@ class CellTable(_Columns):
 
     def reorder(self, order: np.ndarray) -> None:
         """Permute rows: new row ``k`` is old row ``order[k]``."""
-        for name, arr in self._data.items():
+        for arr in self._data.values():
             arr[: self.n] = arr[: self.n][order]
 
 

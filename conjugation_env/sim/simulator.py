@@ -190,44 +190,41 @@ class Simulator:
         if len(ready) == 0:
             return
         world = self.world
-        pos = world.positions()[ready].copy()
-        ang = world.angles()[ready].copy()
-        vel = world.velocities()[ready].copy()
-        omega = world.angular_velocities()[ready].copy()
+        pos = world.positions()[ready]
+        ang = world.angles()[ready]
+        vel = world.velocities()[ready].tolist()
+        omega = world.angular_velocities()[ready].tolist()
         extent = p.length + cells.elongation[ready]
         turn = self.rng.uniform(-1.0, 1.0, size=(len(ready), 2)) * math.radians(
             p.division_angle)
+        # daughters end to end along the mother's axis, a small gap between them
         offset = 0.5 * (extent - p.length) + 0.5 * DIVISION_GAP * p.width
-        for k, row in enumerate(ready):
+        axis = np.stack([np.cos(ang), np.sin(ang)], axis=1) * offset[:, None]
+        centre_a, centre_b = (pos - axis).tolist(), (pos + axis).tolist()
+        angle_a, angle_b = (ang + turn[:, 0]).tolist(), (ang + turn[:, 1]).tolist()
+        for k, row in enumerate(ready.tolist()):
             mother = int(cells.id[row])
-            axis = np.array([math.cos(ang[k]), math.sin(ang[k])])
-            centres = (pos[k] - offset[k] * axis, pos[k] + offset[k] * axis)
-            daughters = []
-            for side in (0, 1):
-                cid = self._new_id(parent=mother, strain=int(cells.strain[row]))
-                daughters.append(cid)
-                x, y = centres[side]
-                a = ang[k] + turn[k, side]
-                if side == 0:       # the mother's body becomes daughter A
-                    body = world.bodies[row]
-                    body.position = (x, y)
-                    body.angle = a
-                    world.set_length(row, p.length)
-                    world._changed()
-                    new_row = row
-                else:               # daughter B is a new body, same velocity
-                    world.add_cell(x, y, a, p.length, tuple(vel[k]), float(omega[k]))
-                    new_row = cells.append()
-                    cells.copy_row(row, new_row)
-                cells.id[new_row] = cid
-                cells.parent[new_row] = mother
-                cells.elong_a[new_row] = 0
-                cells.elong_b[new_row] = 0
-                cells.age[new_row] = 0
-                self.row_of_id[cid] = new_row
-            self.ledger.divided(mother, (daughters[0], daughters[1]),
-                                int(cells.role[row]), self.iteration)
+            strain = int(cells.strain[row])
+            ida = self._new_id(parent=mother, strain=strain)
+            idb = self._new_id(parent=mother, strain=strain)
+            body = world.bodies[row]            # the mother's body becomes daughter A
+            body.position = centre_a[k]
+            body.angle = angle_a[k]
+            world.add_cell(*centre_b[k], angle_b[k], p.length, vel[k], omega[k], cid=idb)
+            body.cid = ida
+            self.ledger.divided(mother, (ida, idb), int(cells.role[row]), self.iteration)
+            row_b = cells.append()
+            cells.copy_row(row, row_b)          # B inherits role, plasmid, program, ...
+            for r, cid in ((row, ida), (row_b, idb)):
+                cells.id[r] = cid
+                cells.parent[r] = mother
+                cells.elong_a[r] = 0
+                cells.elong_b[r] = 0
+                cells.age[r] = 0
+                self.row_of_id[cid] = r
             self.row_of_id[mother] = -1
+        world.set_lengths(ready, np.full(len(ready), p.length))
+        world.invalidate()
         self._check_order()
 
     # --- 4. elongation ----------------------------------------------------------
@@ -251,9 +248,7 @@ class Simulator:
         ang = world.angles()[grow]
         xy[grow, 0] += sign * np.cos(ang)
         xy[grow, 1] += sign * np.sin(ang)
-        new_length = p.length + cells.elongation[grow]
-        for row, total in zip(grow.tolist(), new_length.tolist(), strict=True):
-            world.set_length(row, total)
+        world.set_lengths(grow, p.length + cells.elongation[grow])
         world.set_positions(xy)
 
     # --- 5. conjugation ---------------------------------------------------------
@@ -272,22 +267,27 @@ class Simulator:
         success = eligible[self.rng.random(len(eligible)) < prob]
         if len(success) == 0:
             return
-        ra, rb, _ = self.world.contacts()
-        cell_pair = (ra >= 0) & (rb >= 0)
-        ra, rb = ra[cell_pair], rb[cell_pair]
-        is_success = np.zeros(cells.n, dtype=bool)
-        is_success[success] = True
-        sel = is_success[ra] | is_success[rb]
-        ra, rb = ra[sel], rb[sel]
-        for row in success.tolist():
-            # pymunk lists contacts in a memory-dependent order: sort for determinism
-            mates = np.sort(np.concatenate([rb[ra == row], ra[rb == row]]))
+        for row, mates in zip(success.tolist(), self._mates(success), strict=True):
             if len(mates) == 0:
                 continue
             mate = int(mates[self.rng.integers(len(mates))])
             if cells.conjugating[row] or cells.conjugating[mate] or cells.plasmid[mate]:
                 continue  # busy, or entry exclusion
             self._start_conjugation(row, mate)
+
+    def _mates(self, rows: np.ndarray) -> list[np.ndarray]:
+        """Rows of the cells touching each of ``rows``, sorted (pymunk's contact order
+        depends on memory addresses, so sorting keeps runs deterministic)."""
+        if len(rows) <= 16:  # a few cells: read their own arbiters
+            return [np.sort(self.row_of_id[self.world.touching_cells(r)]) for r in rows]
+        ra, rb, _ = self.world.contacts()
+        keep = (ra >= 0) & (rb >= 0)
+        ra, rb = ra[keep], rb[keep]
+        wanted = np.zeros(self.cells.n, dtype=bool)
+        wanted[rows] = True
+        keep = wanted[ra] | wanted[rb]
+        ra, rb = ra[keep], rb[keep]
+        return [np.sort(np.concatenate([rb[ra == r], ra[rb == r]])) for r in rows]
 
     def _start_conjugation(self, donor_row: int, mate_row: int) -> None:
         cells, p, world = self.cells, self.params, self.world
@@ -310,18 +310,13 @@ class Simulator:
         if self.cells.n == 0:
             return
         xy = self.world.positions()
-        m = self.params.washout_margin
-        x, y = xy[:, 0], xy[:, 1]
-        out = np.zeros(len(x), dtype=bool)
-        for side, lo, hi in self._boundaries:
-            if side == "left":
-                out |= (x < m) & (y >= lo) & (y <= hi)
-            elif side == "right":
-                out |= (x > self.scene.width - m) & (y >= lo) & (y <= hi)
-            elif side == "bottom":
-                out |= (y < m) & (x >= lo) & (x <= hi)
-            else:
-                out |= (y > self.scene.height - m) & (x >= lo) & (x <= hi)
+        low, high, ranged = self._boundaries
+        # whole open sides: one comparison per coordinate against (x_lo, y_lo, x_hi, y_hi)
+        out = ((xy < low) | (xy > high)).any(axis=1)
+        for coord, op, limit, lo, hi in ranged:  # open stretches of a side
+            c, along = xy[:, coord], xy[:, 1 - coord]
+            beyond = c < limit if op == "lt" else c > limit
+            out |= beyond & (along >= lo) & (along <= hi)
         out &= ~self.cells.conjugating
         rows = np.flatnonzero(out)
         if len(rows) == 0:
@@ -336,8 +331,28 @@ class Simulator:
                 self.row_of_id[self.cells.id[row]] = row
         self._check_order()
 
-    def _open_boundaries(self) -> tuple[tuple[str, float, float], ...]:
-        return tuple((b.side, b.lo, b.hi) for b in self.scene.open_boundaries)
+    def _open_boundaries(self):
+        """Wash-out thresholds: whole sides as per-coordinate limits, stretches apart."""
+        m, w, h = self.params.washout_margin, self.scene.width, self.scene.height
+        low = np.array([-np.inf, -np.inf])
+        high = np.array([np.inf, np.inf])
+        ranged = []
+        for b in self.scene.open_boundaries:
+            coord = 0 if b.side in ("left", "right") else 1
+            extent = h if coord == 0 else w
+            whole = b.lo <= 0 and b.hi >= extent
+            if b.side in ("left", "bottom"):
+                if whole:
+                    low[coord] = m
+                else:
+                    ranged.append((coord, "lt", m, b.lo, b.hi))
+            else:
+                edge = (w if coord == 0 else h) - m
+                if whole:
+                    high[coord] = edge
+                else:
+                    ranged.append((coord, "gt", edge, b.lo, b.hi))
+        return low, high, tuple(ranged)
 
     # ======================================================================
     # Population
@@ -361,7 +376,7 @@ class Simulator:
             raise PlacementError(f"cell centre ({x:g}, {y:g}) lies outside the domain "
                                  f"[0, {self.scene.width:g}] x [0, {self.scene.height:g}]")
         cid = self._new_id(parent=-1, strain=strain)
-        self.world.add_cell(x, y, angle, p.length + sum(elongation))
+        self.world.add_cell(x, y, angle, p.length + sum(elongation), cid=cid)
         plasmid = role != RECIPIENT
         row = self.cells.append(
             id=cid, strain=strain, role=role, plasmid=plasmid,
@@ -400,26 +415,7 @@ class Simulator:
             total = np.zeros(count, dtype=np.int64)
         split = rng.integers(0, total + 1)
         if pop.placement == "lattice":
-            angle = math.radians(pop.orientation or 0.0)
-            extent = p.length + cycle + DIVISION_GAP * p.width
-            pitch = 2 * p.width + DIVISION_GAP * p.width
-            ax = np.array([math.cos(angle), math.sin(angle)])
-            nx = np.array([-ax[1], ax[0]])
-            span_a = abs((x1 - x0) * ax[0]) + abs((y1 - y0) * ax[1])
-            span_n = abs((x1 - x0) * nx[0]) + abs((y1 - y0) * nx[1])
-            ncol, nrow = int(span_a // extent), int(span_n // pitch)
-            if ncol * nrow < count:
-                raise PlacementError(
-                    f"populations[{index}]: a lattice of {count} cells does not fit in "
-                    f"region {list(pop.region)} (room for {ncol * nrow})")
-            centre = np.array([(x0 + x1) / 2, (y0 + y1) / 2])
-            k = np.arange(count)
-            col, row = k % ncol, k // ncol
-            xy = (centre + ((col - (ncol - 1) / 2) * extent)[:, None] * ax
-                  + ((row - (nrow - 1) / 2) * pitch)[:, None] * nx)
-            for j in range(count):
-                self.add_cell(float(xy[j, 0]), float(xy[j, 1]), angle, pop.role, strain,
-                              (int(split[j]), int(total[j] - split[j])))
+            self._place_lattice(index, pop, strain, total, split)
             return
         for j in range(count):
             radius = 0.5 * (p.length + total[j])
@@ -435,6 +431,39 @@ class Simulator:
                      else math.radians(pop.orientation))
             placed.append((x, y, radius))
             self.add_cell(x, y, angle, pop.role, strain,
+                          (int(split[j]), int(total[j] - split[j])))
+
+    def _place_lattice(self, index: int, pop: Population, strain: int, total: np.ndarray,
+                       split: np.ndarray) -> None:
+        """Pack cells in rows along ``orientation``, end to end by their own lengths."""
+        p = self.params
+        x0, y0, x1, y1 = pop.region
+        angle = math.radians(pop.orientation or 0.0)
+        ax = np.array([math.cos(angle), math.sin(angle)])
+        nx = np.array([-ax[1], ax[0]])
+        corners = np.array([[x0, y0], [x1, y0], [x0, y1], [x1, y1]])
+        along, across = corners @ ax, corners @ nx
+        gap = DIVISION_GAP * p.width
+        pitch = 2 * p.width + gap
+        extent = p.length + total + gap
+        # an inscribed rectangle of the region in the rotated frame
+        a_lo, a_hi = float(np.sort(along)[1]), float(np.sort(along)[2])
+        n_lo, n_hi = float(np.sort(across)[1]), float(np.sort(across)[2])
+        if abs(math.sin(2 * angle)) < 1e-12:  # axis-aligned: the whole region
+            a_lo, a_hi, n_lo, n_hi = along.min(), along.max(), across.min(), across.max()
+        centres = []
+        a, n = a_lo, n_lo + pitch / 2
+        for j in range(len(total)):
+            if a + extent[j] > a_hi:
+                a, n = a_lo, n + pitch
+            if n + pitch / 2 > n_hi + 1e-9 or a + extent[j] > a_hi:
+                raise PlacementError(
+                    f"populations[{index}]: a lattice of {len(total)} cells does not fit in "
+                    f"region {list(pop.region)} (room for {j})")
+            centres.append((a + extent[j] / 2) * ax + n * nx)
+            a += extent[j]
+        for j, (x, y) in enumerate(centres):
+            self.add_cell(float(x), float(y), angle, pop.role, strain,
                           (int(split[j]), int(total[j] - split[j])))
 
     def _check_order(self) -> None:

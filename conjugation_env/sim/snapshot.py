@@ -159,7 +159,7 @@ def rebuild(sim, arrays: Mapping[str, np.ndarray]) -> None:
     for k in range(n):
         world.add_cell(float(pos[k, 0]), float(pos[k, 1]), float(ang[k]),
                        float(p.length + elong[k]), (float(vel[k, 0]), float(vel[k, 1])),
-                       float(omega[k]))
+                       float(omega[k]), cid=int(sim.cells.id[k]))
     world.state()
     sim.world = world
     ids = sim.cells.id

@@ -19,6 +19,7 @@ import math
 import numpy as np
 import pymunk
 import pymunk.batch as batch
+from pymunk._chipmunk import lib as _lib
 
 from .params import Parameters, rod_area
 from .scene import Scene
@@ -37,6 +38,7 @@ class World:
     def __init__(self, params: Parameters, scene: Scene) -> None:
         self.params = params
         self.scene = scene
+        self._density = params.cell_density
         self.space = pymunk.Space()
         self.space.iterations = params.iterations
         self.space.damping = params.damping
@@ -77,13 +79,14 @@ class World:
     # --- shapes -----------------------------------------------------------
     def rod_mass(self, total_length: float) -> float:
         """Mass of a rod of tip-to-tip ``total_length`` at the cell density."""
-        return self.params.cell_density * rod_area(self.params.width, total_length)
+        return self._density * rod_area(self.params.width, total_length)
 
     def add_cell(self, x: float, y: float, angle: float, total_length: float,
                  velocity: tuple[float, float] = (0.0, 0.0),
-                 angular_velocity: float = 0.0) -> None:
-        """Append a body for a new last row."""
+                 angular_velocity: float = 0.0, cid: int = -1) -> None:
+        """Append a body for a new last row (``cid``: the cell id it carries)."""
         body = pymunk.Body()
+        body.cid = cid
         body.position = (x, y)
         body.angle = angle
         body.velocity = velocity
@@ -98,12 +101,23 @@ class World:
         self._ids_list.append(body.id)
         self._changed()
 
-    def set_length(self, row: int, total_length: float) -> None:
-        """Resize a rod in place (springs stay attached); mass follows the area."""
-        half = 0.5 * total_length - self.params.width
-        shape = self.shapes[row]
-        shape.unsafe_set_endpoints((-half, 0.0), (half, 0.0))
-        shape.mass = self.rod_mass(total_length)
+    def set_lengths(self, rows: np.ndarray, total_lengths: np.ndarray) -> None:
+        """Resize rods in place (springs stay attached); mass follows the area.
+
+        pymunk has no bulk shape API, so this is one loop over the resized
+        cells, calling Chipmunk directly (``cpSegmentShapeSetEndpoints`` is
+        what ``Segment.unsafe_set_endpoints`` calls; ``cpShapeSetMass``
+        recomputes the body's mass and moment from the new geometry).
+        """
+        half = 0.5 * np.asarray(total_lengths, dtype=float) - self.params.width
+        mass = self._density * rod_area(self.params.width, np.asarray(total_lengths, float))
+        shapes, set_ends, set_mass = self.shapes, _lib.cpSegmentShapeSetEndpoints, \
+            _lib.cpShapeSetMass
+        for row, h, m in zip(np.asarray(rows).tolist(), half.tolist(), mass.tolist(),
+                             strict=True):
+            cp = shapes[row]._shape
+            set_ends(cp, (-h, 0.0), (h, 0.0))
+            set_mass(cp, m)
 
     def remove_row(self, row: int) -> None:
         """Remove the body of ``row``; the last row moves into it (as in pymunk)."""
@@ -124,6 +138,10 @@ class World:
         spring.max_bias = p.spring_bias_coefficient
         self.space.add(spring)
         return spring
+
+    def invalidate(self) -> None:
+        """Forget the cached body records (after writing bodies one by one)."""
+        self._state = None
 
     def _changed(self) -> None:
         self._state = None
@@ -231,6 +249,26 @@ class World:
         ra = self._rows_of(ints[touching, ca])
         rb = self._rows_of(ints[touching, cb])
         return ra, rb, np.maximum(-dist[touching], 0.0)
+
+    def touching_cells(self, row: int) -> list[int]:
+        """Ids of the cells touching the cell of ``row`` (walls excluded).
+
+        Reads only that body's arbiters: cheaper than :meth:`contacts` when
+        a few cells need their mates.
+        """
+        body = self.bodies[row]
+        found: list[int] = []
+
+        def visit(arb: pymunk.Arbiter) -> None:
+            if _lib.cpArbiterGetCount(arb._arbiter) > 0:
+                a, b = arb.shapes
+                other = b.body if a.body is body else a.body
+                cid = getattr(other, "cid", -1)
+                if cid >= 0:
+                    found.append(cid)
+
+        body.each_arbiter(visit)
+        return found
 
     def touching_counts(self) -> np.ndarray:
         """Number of shapes (cells, walls, columns) touching each cell row."""

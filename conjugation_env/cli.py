@@ -1,0 +1,149 @@
+"""The ``conjugation-env`` command line.
+
+``conjugation-env run SCENE`` runs a scene and writes, under ``--out``:
+``metrics.csv`` (time series with ``#`` header lines), ``final.npz`` (a
+snapshot of the final state), ``colony.png`` (donors red, recipients yellow,
+transconjugants green), ``timeseries.png`` and ``summary.json`` (counts,
+ledger, wall time and the time spent per effect).  With ``--snapshot-every``
+it also keeps ``snapshot.npz`` up to date, from which ``--resume`` continues.
+All files are written atomically.
+
+``conjugation-env scenes`` lists the shipped scenes; ``conjugation-env
+params`` lists the parameters with defaults and units.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import click
+
+from . import __version__
+from .sim.params import PARAMETER_TABLE, ParameterError, Parameters
+from .sim.scene import SceneError, load_scene, shipped_scenes
+from .sim.snapshot import SnapshotError
+
+__all__ = ["main"]
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="conjugation-env")
+def main() -> None:
+    """Agent-based simulation of bacterial conjugation (the DiSCUS model)."""
+
+
+@main.command()
+@click.argument("scene")
+@click.option("--minutes", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Simulated minutes to run (default: the scene's duration).")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Random seed.")
+@click.option("--set", "assignments", multiple=True, metavar="NAME=VALUE",
+              help="Override a parameter (repeatable), e.g. --set p_d=0.01.")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Output folder (default: runs/SCENE).")
+@click.option("--snapshot-every", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Also write snapshot.npz every this many simulated minutes.")
+@click.option("--resume", is_flag=True, help="Continue from OUT/snapshot.npz.")
+@click.option("--progress/--no-progress", default=True, show_default=True,
+              help="Show a progress bar.")
+def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ...],
+        out: Path | None, snapshot_every: float | None, resume: bool, progress: bool) -> None:
+    """Run SCENE (a shipped scene name, NAME:VARIANT, or a scene file)."""
+    from tqdm import tqdm
+
+    from .sim.metrics import MetricsRecorder
+    from .sim.render import save_colony_png, save_timeseries_png
+    from .sim.simulator import PlacementError, Simulator
+    from .sim.snapshot import load_snapshot
+
+    try:
+        sc = load_scene(scene)
+        overrides = dict(Parameters.parse_assignment(a) for a in assignments)
+        params = sc.build_parameters(overrides)
+    except (SceneError, ParameterError) as e:
+        raise click.ClickException(str(e)) from None
+    out = out or Path("runs") / sc.name.replace(":", "_")
+    out.mkdir(parents=True, exist_ok=True)
+    total_minutes = sc.minutes if minutes is None else minutes
+    snap_path = out / "snapshot.npz"
+
+    rows: list[dict] = []
+    if resume:
+        try:
+            sim, extra = load_snapshot(snap_path)
+        except SnapshotError as e:
+            raise click.ClickException(f"--resume: {e}") from None
+        if sim.params != params or sim.scene.name != sc.name or sim.seed != seed:
+            raise click.ClickException(
+                f"--resume: {snap_path} was written by another run (scene, seed or "
+                "parameters differ); run without --resume or use another --out")
+        rows = list(extra.get("metrics", []))
+    else:
+        try:
+            sim = Simulator(sc, params, seed=seed)
+        except PlacementError as e:
+            raise click.ClickException(str(e)) from None
+    recorder = MetricsRecorder(sim)
+    recorder.rows = rows
+    recorder.maybe_sample()
+    target = params.minutes_to_iterations(total_minutes)
+    snap_every = (params.minutes_to_iterations(snapshot_every) if snapshot_every else None)
+    start = time.perf_counter()
+    bar = tqdm(total=target, initial=min(sim.iteration, target), unit="it",
+               disable=not progress, desc=sc.name, file=sys.stderr)
+    while sim.iteration < target:
+        sim.step()
+        recorder.maybe_sample()
+        bar.update(1)
+        if sim.iteration % 200 == 0:
+            bar.set_postfix(cells=sim.cells.n, Y=f"{sim.Y:.3f}", refresh=False)
+        if snap_every and sim.iteration % snap_every == 0 and sim.iteration < target:
+            sim.snapshot(snap_path, extra={"metrics": recorder.state()})
+    bar.close()
+    wall = time.perf_counter() - start
+    if not recorder.rows or recorder.rows[-1]["iteration"] != sim.iteration:
+        from .sim.metrics import sample_metrics
+        recorder.rows.append(sample_metrics(sim))
+
+    recorder.to_csv(out / "metrics.csv")
+    sim.snapshot(out / "final.npz", extra={"metrics": recorder.state()})
+    save_colony_png(sim, out / "colony.png")
+    save_timeseries_png(recorder.table(), out / "timeseries.png",
+                        title=f"{sc.name}, seed {seed}")
+    summary = {"scene": sc.name, "seed": seed, "minutes": sim.minutes,
+               "iterations": sim.iteration, "wall_seconds": round(wall, 3),
+               **sim.describe(), "stage_seconds": sim.timing_report()}
+    from .sim.io import atomic_write_text
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    c = sim.counts()
+    click.echo(f"{sc.name}: {sim.minutes:.0f} min, {c['total']} cells (D={c['donor']} "
+               f"R={c['recipient']} T={c['transconjugant']}), Y={sim.Y:.4f}, "
+               f"{wall:.1f} s wall -> {out}/")
+
+
+@main.command()
+def scenes() -> None:
+    """List the shipped scenes, one line each."""
+    for name, path in sorted(shipped_scenes().items()):
+        try:
+            sc = load_scene(path)
+            variants = sorted(sc.source.get("variants", {}))
+            extra = f"  [variants: {', '.join(variants)}]" if variants else ""
+            click.echo(f"{name:12s} {sc.description}{extra}")
+        except SceneError as e:
+            click.echo(f"{name:12s} (invalid: {e})")
+
+
+@main.command()
+def params() -> None:
+    """List every parameter with its default, unit and meaning."""
+    for name, default, unit, doc in PARAMETER_TABLE:
+        click.echo(f"{name:24s} {default:>10s}  {unit:22s} {doc}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()
