@@ -31,8 +31,7 @@ from typing import Any
 import numpy as np
 import pymunk
 
-from .cells import (DONOR, NO_PARTNER, RECIPIENT, ROLE_NAMES, TRANSCONJUGANT, CellTable,
-                    Ledger)
+from .cells import DONOR, NO_PARTNER, RECIPIENT, ROLE_NAMES, TRANSCONJUGANT, CellTable, Ledger
 from .params import Parameters
 from .programs import PROGRAMS, Program
 from .scene import Population, Scene

@@ -169,7 +169,7 @@ class World:
             if not self._order_checked:
                 self.body_ids = np.asarray(self._ids_list, dtype=np.uintp)
                 if not np.array_equal(ids, self.body_ids):
-                    raise _OrderMismatch(ids)
+                    raise _OrderMismatchError(ids)
                 self._order_checked = True
             self._state = rec
         return self._state
@@ -283,7 +283,7 @@ class World:
         try:
             self.state()
             return None
-        except _OrderMismatch as e:
+        except _OrderMismatchError as e:
             index = {int(i): k for k, i in enumerate(self._ids_list)}
             order = np.array([index[int(i)] for i in e.ids], dtype=np.intp)
             self.bodies = [self.bodies[k] for k in order]
@@ -294,7 +294,7 @@ class World:
             return order
 
 
-class _OrderMismatch(RuntimeError):
+class _OrderMismatchError(RuntimeError):
     def __init__(self, ids: np.ndarray) -> None:
         super().__init__("pymunk body order differs from the row order")
         self.ids = ids.copy()
