@@ -99,7 +99,12 @@ def sample_metrics(sim: Simulator) -> dict[str, float]:
 
 
 class MetricsRecorder:
-    """Samples :func:`sample_metrics` every ``interval`` simulated minutes."""
+    """Samples :func:`sample_metrics` every ``interval`` simulated minutes.
+
+    Call :meth:`maybe_sample` after every iteration: it samples at the first
+    iteration at or after each multiple of the interval (with 4.5 iterations
+    per minute, a 1-minute interval samples at iterations 0, 5, 9, 14, ...).
+    """
 
     def __init__(self, sim: Simulator, interval: float | None = None) -> None:
         interval = sim.scene.metrics_interval if interval is None else interval
@@ -108,14 +113,20 @@ class MetricsRecorder:
             raise ValueError(f"metrics interval={interval!r}: expected a number of "
                              "minutes > 0")
         self.sim = sim
-        self.every = max(1, int(round(interval * sim.params.iterations_per_minute)))
+        self.interval = float(interval)
+        self._per_sample = self.interval * sim.params.iterations_per_minute  # iterations
         self.rows: list[dict[str, float]] = []
 
+    def _due(self, k: int) -> int:
+        """First iteration at or after ``k`` intervals."""
+        return math.ceil(k * self._per_sample - 1e-9)
+
     def maybe_sample(self) -> None:
-        """Sample if the simulator's iteration falls on the interval."""
-        if self.sim.iteration % self.every == 0:
-            if not self.rows or self.rows[-1]["iteration"] != self.sim.iteration:
-                self.rows.append(sample_metrics(self.sim))
+        """Sample at the first iteration at or after each multiple of the interval."""
+        it = self.sim.iteration
+        k = math.floor(it / self._per_sample + 1e-9)
+        if it == self._due(k) and (not self.rows or self.rows[-1]["iteration"] != it):
+            self.rows.append(sample_metrics(self.sim))
 
     def table(self) -> dict[str, np.ndarray]:
         """The samples as columns."""

@@ -1,0 +1,87 @@
+"""The conjugation-env command line: outputs, refusals, resume."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from click.testing import CliRunner
+
+from conjugation_env.cli import main
+from conjugation_env.sim import Simulator
+from conjugation_env.sim.metrics import read_metrics_csv
+
+
+def run_cli(*args: str):
+    return CliRunner().invoke(main, list(args), catch_exceptions=False)
+
+
+def test_run_writes_every_output(tmp_path):
+    out = tmp_path / "plain"
+    res = run_cli("run", "plain", "--minutes", "20", "--seed", "2", "--out", str(out),
+                  "--no-progress")
+    assert res.exit_code == 0, res.output
+    for name in ("metrics.csv", "final.npz", "colony.png", "timeseries.png", "summary.json"):
+        assert (out / name).stat().st_size > 0, name
+    header, cols = read_metrics_csv(out / "metrics.csv")
+    assert header["scene"] == "plain" and header["seed"] == 2
+    assert header["parameters"]["c_time"] == 450  # the scene's override is recorded
+    assert np.allclose(cols["minutes"], np.arange(len(cols["minutes"])), atol=0.2)
+    assert cols["minutes"][-1] >= 19.9
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["total"] == summary["ledger_alive"] >= 40
+    assert set(summary["stage_seconds"]) == {"springs", "division", "elongation",
+                                             "conjugation", "washout", "physics"}
+    sim = Simulator.restore(out / "final.npz")
+    assert sim.iteration == summary["iterations"]
+    assert not [p.name for p in out.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_bad_parameter_exits_nonzero_with_its_name(tmp_path):
+    res = CliRunner().invoke(main, ["run", "plain", "--set", "p_t1=1.5", "--out",
+                                    str(tmp_path)])
+    assert res.exit_code != 0
+    assert "p_t1" in res.output and "[0, 1]" in res.output
+    res = CliRunner().invoke(main, ["run", "plain", "--set", "nonsense=1", "--out",
+                                    str(tmp_path)])
+    assert res.exit_code != 0 and "nonsense" in res.output
+    res = CliRunner().invoke(main, ["run", "no_such_scene", "--out", str(tmp_path)])
+    assert res.exit_code != 0 and "no_such_scene" in res.output
+
+
+def test_scenes_lists_shipped_scenes():
+    res = run_cli("scenes")
+    assert res.exit_code == 0
+    names = [line.split()[0] for line in res.output.splitlines()]
+    assert "plain" in names and "channel" in names
+    assert "test2" in res.output
+
+
+def test_resume_continues_like_the_uninterrupted_run(tmp_path):
+    common = ["--seed", "1", "--snapshot-every", "10", "--no-progress"]
+    full = tmp_path / "full"
+    assert run_cli("run", "channel:test2", "--minutes", "40", "--out", str(full),
+                   *common).exit_code == 0
+    # an "interrupted" run: stopped at 25 min, its last snapshot is from 20 min
+    part = tmp_path / "part"
+    assert run_cli("run", "channel:test2", "--minutes", "25", "--out", str(part),
+                   *common).exit_code == 0
+    res = run_cli("run", "channel:test2", "--minutes", "40", "--out", str(part), "--resume",
+                  *common)
+    assert res.exit_code == 0, res.output
+    _, a = read_metrics_csv(full / "metrics.csv")
+    _, b = read_metrics_csv(part / "metrics.csv")
+    assert a.keys() == b.keys()
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k
+    sa, sb = Simulator.restore(full / "final.npz"), Simulator.restore(part / "final.npz")
+    assert np.array_equal(sa.world.positions(), sb.world.positions())
+
+
+def test_resume_refuses_another_runs_snapshot(tmp_path):
+    out = tmp_path / "r"
+    assert run_cli("run", "plain", "--minutes", "12", "--snapshot-every", "5", "--out",
+                   str(out), "--no-progress").exit_code == 0
+    res = CliRunner().invoke(main, ["run", "plain", "--minutes", "20", "--seed", "9",
+                                    "--resume", "--out", str(out), "--no-progress"])
+    assert res.exit_code != 0 and "another run" in res.output
