@@ -139,10 +139,17 @@ def scenes() -> None:
 
 
 @main.command()
-def params() -> None:
+@click.option("--markdown", is_flag=True, help="Print a Markdown table (as in the README).")
+def params(markdown: bool) -> None:
     """List every parameter with its default, unit and meaning."""
-    for name, default, unit, doc in PARAMETER_TABLE:
-        click.echo(f"{name:24s} {default:>10s}  {unit:22s} {doc}")
+    if markdown:
+        click.echo("| name | default | unit | meaning |\n|---|---|---|---|")
+    for name, default, unit, doc, paper in PARAMETER_TABLE:
+        if markdown:
+            mark = "" if paper else " *(not in the paper)*"
+            click.echo(f"| `{name}` | {default} | {unit} | {doc}{mark} |")
+        else:
+            click.echo(f"{name:24s} {default:>10s}  {unit:22s} {doc}")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -41,8 +41,8 @@ def _range_text(meta: Mapping[str, Any], kind: type) -> str:
     if kind is bool:
         return "true or false"
     lo, hi = meta["lo"], meta["hi"]
-    left = "(" if meta["lo_open"] else "["
-    right = ")" if meta["hi_open"] else "]"
+    left = "(" if meta["lo_open"] or lo is None else "["
+    right = ")" if meta["hi_open"] or hi is None else "]"
     lo_s = "-inf" if lo is None else f"{lo:g}"
     hi_s = "inf" if hi is None else f"{hi:g}"
     what = "an integer" if kind is int else "a finite number"
@@ -71,6 +71,12 @@ class Parameters:
                         "minutes", lo=0.0, lo_open=True)
     max_overlap: int = _p(5, "Pressure tolerance: a cell touching this many "
                           "shapes or more delays its growth", "touching shapes", lo=1)
+    max_compression: float = _p(
+        0.1, "Compression guard: a cell whose deepest contact penetrates more than "
+        "this fraction of the cell width 2*width also delays its growth. The "
+        "neighbour count alone never stops an aligned row squeezed end to end (2 "
+        "touching shapes), which then overlaps without bound", "fraction of 2*width",
+        lo=0.0, lo_open=True, paper=False)
     cell_infancy: float = _p(0.20, "Time lag before a cell may conjugate, as a "
                              "fraction of its growth (elongation > "
                              "cell_infancy*length)", "fraction", lo=0.0, hi=1.0)
@@ -268,12 +274,10 @@ def _check(f: dataclasses.Field, value: Any) -> None:
         raise ParameterError(f"{name}={value!r} is out of range: expected {accepted}")
 
 
-def _table() -> list[tuple[str, str, str, str]]:
-    rows = []
-    for f in dataclasses.fields(Parameters):
-        rows.append((f.name, repr(f.default), f.metadata["unit"], f.metadata["doc"]))
-    return rows
+def _table() -> list[tuple[str, str, str, str, bool]]:
+    return [(f.name, repr(f.default), f.metadata["unit"], f.metadata["doc"],
+             f.metadata["paper"]) for f in dataclasses.fields(Parameters)]
 
 
-#: (name, default, unit, description) for every parameter, for docs and the CLI.
+#: (name, default, unit, description, in the paper) for every parameter.
 PARAMETER_TABLE = _table()

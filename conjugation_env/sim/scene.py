@@ -28,7 +28,8 @@ A scene file is TOML (``.toml``) or YAML (``.yaml``/``.yml``, read with
     ``donor``/``recipient``/``transconjugant``; ``count`` defaults to the
     parameter ``number_donors`` or ``number_recipients``; ``orientation`` is
     ``"random"`` or an angle in degrees; ``placement`` is ``"random"``
-    (non-overlapping random centres) or ``"lattice"`` (packed rows);
+    (non-overlapping random centres), ``"lattice"`` (packed rows) or
+    ``"even"`` (one row through the region's centre, evenly spaced);
     ``elongation`` is ``"birth"`` or ``"random"`` (uniform over the cycle).
 ``parameters``
     Overrides of :class:`~conjugation_env.sim.params.Parameters`.
@@ -298,8 +299,9 @@ def scene_from_mapping(data: Mapping[str, Any], name: str = "scene",
         orientation = None if orient == "random" else _number(name, where + ".orientation",
                                                               orient)
         placement = p.get("placement", "random")
-        if placement not in ("random", "lattice"):
-            raise _err(name, where + ".placement", f"{placement!r} is not 'random' or 'lattice'")
+        if placement not in ("random", "lattice", "even"):
+            raise _err(name, where + ".placement",
+                       f"{placement!r} is not 'random', 'lattice' or 'even'")
         elongation = p.get("elongation", "birth")
         if elongation not in ("birth", "random"):
             raise _err(name, where + ".elongation", f"{elongation!r} is not 'birth' or 'random'")

@@ -6,8 +6,9 @@ called in the order of MODEL.md, and only when the scene uses that effect:
 1. springs      pili count down; finished ones are removed (conjugation)
 2. program      intracellular ODE of plasmid carriers (program)
 3. division     full-length, non-conjugating cells split (division)
-4. elongation   every ``growth_speed`` iterations, unpressured cells gain one
-                lattice unit at a random pole (growth)
+4. elongation   every ``growth_speed`` iterations, unpressured cells (fewer
+                than ``max_overlap`` touching shapes, no contact deeper than
+                ``max_compression``) gain one lattice unit at a random pole (growth)
 5. conjugation  Bernoulli trials for all eligible cells at once; mates among
                 current contacts (conjugation)
 6. wash-out     non-conjugating cells at open boundaries leave (washout)
@@ -228,14 +229,20 @@ class Simulator:
 
     # --- 4. elongation ----------------------------------------------------------
     def _elongate(self) -> None:
-        """Every ``growth_speed`` iterations, cells under ``max_overlap`` grow one unit."""
+        """Every ``growth_speed`` iterations, unpressured cells grow one unit.
+
+        Pressure is the paper's: the number of touching shapes, growth delayed
+        at or above ``max_overlap``; and our guard: a contact deeper than
+        ``max_compression`` cell widths also delays it.
+        """
         p = self.params
         if (self.iteration + 1) % p.growth_speed != 0 or self.cells.n == 0:
             return
         cells, world = self.cells, self.world
-        pressure = world.touching_counts()
+        touching, deepest = world.pressure()
+        free = (touching < p.max_overlap) & (deepest <= p.max_compression * 2 * p.width)
         full = cells.elongation >= math.ceil(p.length)
-        grow = np.flatnonzero((pressure < p.max_overlap) & ~full)
+        grow = np.flatnonzero(free & ~full)
         if len(grow) == 0:
             return
         pole_b = self.rng.random(len(grow)) < 0.5
@@ -413,8 +420,9 @@ class Simulator:
         else:
             total = np.zeros(count, dtype=np.int64)
         split = rng.integers(0, total + 1)
-        if pop.placement == "lattice":
-            self._place_lattice(index, pop, strain, total, split)
+        if pop.placement in ("lattice", "even"):
+            self._place_lattice(index, pop, strain, total, split,
+                                even=pop.placement == "even")
             return
         for j in range(count):
             radius = 0.5 * (p.length + total[j])
@@ -433,8 +441,12 @@ class Simulator:
                           (int(split[j]), int(total[j] - split[j])))
 
     def _place_lattice(self, index: int, pop: Population, strain: int, total: np.ndarray,
-                       split: np.ndarray) -> None:
-        """Pack cells in rows along ``orientation``, end to end by their own lengths."""
+                       split: np.ndarray, even: bool = False) -> None:
+        """Pack cells in rows along ``orientation``, end to end by their own lengths.
+
+        ``even``: one row through the region's centre, the cells spaced evenly
+        over its whole length instead of packed.
+        """
         p = self.params
         x0, y0, x1, y1 = pop.region
         angle = math.radians(pop.orientation or 0.0)
@@ -450,6 +462,18 @@ class Simulator:
         n_lo, n_hi = float(np.sort(across)[1]), float(np.sort(across)[2])
         if abs(math.sin(2 * angle)) < 1e-12:  # axis-aligned: the whole region
             a_lo, a_hi, n_lo, n_hi = along.min(), along.max(), across.min(), across.max()
+        if even:
+            step = (a_hi - a_lo) / max(len(total), 1)
+            if len(total) and step < extent.max():
+                raise PlacementError(
+                    f"populations[{index}]: {len(total)} cells spaced evenly do not fit in "
+                    f"region {list(pop.region)} along its length")
+            mid = 0.5 * (n_lo + n_hi)
+            for j in range(len(total)):
+                x, y = (a_lo + (j + 0.5) * step) * ax + mid * nx
+                self.add_cell(float(x), float(y), angle, pop.role, strain,
+                              (int(split[j]), int(total[j] - split[j])))
+            return
         centres = []
         a, n = a_lo, n_lo + pitch / 2
         for j in range(len(total)):

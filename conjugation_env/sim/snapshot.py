@@ -10,11 +10,14 @@ extra data the caller adds (e.g. the metrics so far).
 Bit-identical continuation: pymunk keeps solver caches (contact impulses used
 for warm starting, the bounding-box tree) that no public API can restore.
 Taking a snapshot therefore *rebuilds the live space* from exactly the arrays
-that were saved, the same way :func:`load_snapshot` builds it.  A run that
-takes a snapshot at iteration k and goes on, and a run restored from that
-snapshot, then continue bit for bit identically.  (A run that takes no
-snapshot at k differs from both in rounding only: the contact solver restarts
-cold at a rebuild.)
+that were saved, the same way :func:`load_snapshot` builds it, and primes its
+contact list (:meth:`World.prime_contacts`) so that pressure and mate choice
+see the same touching cells as before.  A run that takes a snapshot at
+iteration k and goes on, and a run restored from that snapshot, then continue
+bit for bit identically.  A run that takes no snapshot at k differs from both
+slightly: at a rebuild the contact solver starts from fresh warm-start
+impulses, which changes the following steps in rounding and then, as any
+perturbation of a many-body system, in detail (not in statistics).
 """
 
 from __future__ import annotations
@@ -174,6 +177,7 @@ def rebuild(sim, arrays: Mapping[str, np.ndarray]) -> None:
         if ra < 0 or rb < 0:
             raise ValueError(f"pilus between cells {a} and {b}, not both alive")
         sim._springs.append(world.add_pilus(int(ra), int(rb)))
+    world.prime_contacts()
 
 
 def _jsonable(obj: Any) -> Any:

@@ -139,6 +139,24 @@ class World:
         self.space.add(spring)
         return spring
 
+    def prime_contacts(self) -> None:
+        """Fill a freshly built space's contact list without moving anything.
+
+        A new space knows no contacts until it steps, but pressure and mate
+        choice read the contacts of the last step.  This runs collision
+        detection with a vanishing step (1e-9 time units) and then writes
+        every body's position, angle and velocities back exactly as they were.
+        """
+        fields = _READ & ~BF.BODY_ID
+        buf = batch.Buffer()
+        batch.get_space_bodies(self.space, fields, buf)
+        saved = np.frombuffer(buf.float_buf(), dtype=np.float64).copy()
+        self.space.step(1e-9)
+        back = batch.Buffer()
+        back.set_float_buf(saved)
+        batch.set_space_bodies(self.space, fields, back)
+        self._state = None
+
     def invalidate(self) -> None:
         """Forget the cached body records (after writing bodies one by one)."""
         self._state = None
@@ -270,12 +288,22 @@ class World:
         body.each_arbiter(visit)
         return found
 
+    def pressure(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per cell row: the number of touching shapes (cells, walls, columns) and
+        the deepest penetration among its contacts (lattice units)."""
+        ra, rb, depth = self.contacts()
+        n = len(self.bodies)
+        count = np.zeros(n, dtype=np.int64)
+        deepest = np.zeros(n)
+        for rows in (ra, rb):
+            mine = rows >= 0
+            count += np.bincount(rows[mine], minlength=n)
+            np.maximum.at(deepest, rows[mine], depth[mine])
+        return count, deepest
+
     def touching_counts(self) -> np.ndarray:
         """Number of shapes (cells, walls, columns) touching each cell row."""
-        ra, rb, _ = self.contacts()
-        n = len(self.bodies)
-        return (np.bincount(ra[ra >= 0], minlength=n)
-                + np.bincount(rb[rb >= 0], minlength=n))
+        return self.pressure()[0]
 
     # --- whole-state ------------------------------------------------------
     def reset_order_check(self) -> np.ndarray | None:
