@@ -29,6 +29,7 @@ Columns (one row per sample):
 
 from __future__ import annotations
 
+import csv
 import io
 import json
 import math
@@ -150,9 +151,10 @@ class MetricsRecorder:
             buf.write(f"# {k}: {json.dumps(v, sort_keys=True)}\n")
         if self.rows:
             keys = list(self.rows[0])
-            buf.write(",".join(keys) + "\n")
+            writer = csv.writer(buf, lineterminator="\n")
+            writer.writerow(keys)
             for r in self.rows:
-                buf.write(",".join(_fmt(r.get(k, "")) for k in keys) + "\n")
+                writer.writerow([_fmt(r.get(k, "")) for k in keys])
         return atomic_write_text(path, buf.getvalue())
 
     # snapshot support -------------------------------------------------------
@@ -169,7 +171,8 @@ def _fmt(v: Any) -> str:
 def read_metrics_csv(path: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """Read a metrics CSV: ``(header, columns)``."""
     header: dict[str, Any] = {}
-    lines = Path(path).read_text(encoding="utf-8").splitlines()
+    text = Path(path).read_text(encoding="utf-8")
+    lines = text.splitlines()
     body = []
     for line in lines:
         if line.startswith("# "):
@@ -177,9 +180,9 @@ def read_metrics_csv(path: str | Path) -> tuple[dict[str, Any], dict[str, np.nda
             header[key] = json.loads(value)
         elif line.strip():
             body.append(line)
-    if not body:
+    rows = list(csv.reader(body))
+    if not rows:
         return header, {}
-    names = body[0].split(",")
-    data = np.array([[float(x) for x in ln.split(",")] for ln in body[1:]]).reshape(
-        -1, len(names))
+    names = rows[0]
+    data = np.array([[float(x) for x in r] for r in rows[1:]]).reshape(-1, len(names))
     return header, {k: data[:, i] for i, k in enumerate(names)}

@@ -95,8 +95,9 @@ class Parameters:
     # --- intracellular program -------------------------------------------
     network_steps: float = _p(18.0, "Program (ODE) time units integrated per Gt",
                               "ODE time units per Gt", lo=0.0, lo_open=True)
-    network_substeps: int = _p(1, "Integrator steps per iteration for the "
-                               "program ODE", "steps", lo=1, paper=False)
+    network_substeps: int = _p(1, "Least number of RK4 steps per iteration for the "
+                               "program ODE (more are taken automatically to stay "
+                               "below the program's max_step)", "steps", lo=1, paper=False)
     # --- initial populations ---------------------------------------------
     number_donors: int = _p(20, "Initial number of donor cells (used by scene "
                             "populations that give no count)", "cells", lo=0)

@@ -12,6 +12,7 @@ To add a circuit, subclass :class:`Program` and register it in
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +28,15 @@ class Program:
 
     #: Names of the molecular species, one state column each.
     species: tuple[str, ...] = ()
+    #: Largest RK4 step (ODE time units) that is stable and accurate for this
+    #: circuit; the simulator substeps automatically to stay below it.
+    max_step: float | None = None
+
+    def substeps(self, dt: float, minimum: int = 1) -> int:
+        """RK4 steps needed to integrate ``dt`` with steps of at most ``max_step``."""
+        if self.max_step is None:
+            return minimum
+        return max(minimum, math.ceil(dt / self.max_step - 1e-12))
 
     def initial_state(self) -> np.ndarray:
         """State of an original donor at t=0 (default: zero)."""
@@ -60,6 +70,11 @@ class TwoComponentOscillator(Program):
     dx/dt = Δ(ξ(1 + ρx²)/(1 + x² + σy²) − x),
     dy/dt = Δγ(1 + ρx²)/(1 + x²) − y,
     with the paper's values Δ=10.35, ρ=50, σ=1, ξ=1.58, γ=0.0767.
+
+    ``max_step`` = 0.01: against a tight ``solve_ivp`` solution from the zero
+    state over 20 time units, RK4 steps of 0.04 (one per iteration at the
+    reference ``network_steps``/``Gt``) err by 7.2 in x (of a range of 76),
+    0.02 by 2.0, 0.01 by 0.78, 0.005 by 0.17; steps of 0.4 diverge to inf.
     """
 
     delta: float = 10.35
@@ -68,6 +83,7 @@ class TwoComponentOscillator(Program):
     xi: float = 1.58
     gamma: float = 0.0767
     species: tuple[str, ...] = ("x", "y")
+    max_step: float | None = 0.01
 
     def rhs(self, state: np.ndarray) -> np.ndarray:
         x, y = state[:, 0], state[:, 1]

@@ -83,6 +83,9 @@ class Simulator:
             program = PROGRAMS[scene.program]()
         self.program = program if "program" in self.effects else None
         n_species = len(self.program.species) if self.program is not None else 0
+        self._program_substeps = (self.program.substeps(self.params.program_dt,
+                                                        self.params.network_substeps)
+                                  if self.program is not None else 0)
         self.cells = CellTable(n_species)
         self.ledger = Ledger()
         self.world = World(self.params, scene)
@@ -180,7 +183,7 @@ class Simulator:
             return
         state = self.cells.program
         state[carriers] = self.program.advance(state[carriers], self.params.program_dt,
-                                               self.params.network_substeps)
+                                               self._program_substeps)
 
     # --- 3. division ------------------------------------------------------------
     def _divide(self) -> None:
@@ -207,9 +210,10 @@ class Simulator:
             strain = int(cells.strain[row])
             ida = self._new_id(parent=mother, strain=strain)
             idb = self._new_id(parent=mother, strain=strain)
-            body = world.bodies[row]            # the mother's body becomes daughter A
-            body.position = centre_a[k]
+            body = world.bodies[row]            # the mother's body becomes daughter A,
+            body.position = centre_a[k]         # with a fresh shape (no stale contacts)
             body.angle = angle_a[k]
+            world.renew_shape(row, p.length)
             world.add_cell(*centre_b[k], angle_b[k], p.length, vel[k], omega[k], cid=idb)
             body.cid = ida
             self.ledger.divided(mother, (ida, idb), int(cells.role[row]), self.iteration)
@@ -223,7 +227,6 @@ class Simulator:
                 cells.age[r] = 0
                 self.row_of_id[cid] = r
             self.row_of_id[mother] = -1
-        world.set_lengths(ready, np.full(len(ready), p.length))
         world.invalidate()
         self._check_order()
 

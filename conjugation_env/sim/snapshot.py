@@ -25,6 +25,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import zipfile
+import zlib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -104,7 +105,7 @@ def load_snapshot(path: str | Path, program: Program | None = None):
             data = {k: npz[k] for k in npz.files}
     except FileNotFoundError:
         raise SnapshotError(f"snapshot {path}: no such file") from None
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError) as e:
+    except (zipfile.BadZipFile, zlib.error, ValueError, OSError, EOFError, KeyError) as e:
         raise SnapshotError(f"snapshot {path}: unreadable or truncated ({e})") from None
     if "meta" not in data:
         raise SnapshotError(f"snapshot {path}: not a conjugation_env snapshot (no meta)")

@@ -119,6 +119,23 @@ class World:
             set_ends(cp, (-h, 0.0), (h, 0.0))
             set_mass(cp, m)
 
+    def renew_shape(self, row: int, total_length: float) -> None:
+        """Give row ``row`` a fresh rod shape of ``total_length`` on the same body.
+
+        Unlike :meth:`set_lengths`, this drops the shape's cached contacts, so
+        a daughter that reuses its mother's body does not inherit the mother's
+        warm-start impulses.
+        """
+        old = self.shapes[row]
+        body = old.body
+        self.space.remove(old)
+        half = 0.5 * total_length - self.params.width
+        shape = pymunk.Segment(body, (-half, 0.0), (half, 0.0), self.params.width)
+        shape.mass = self.rod_mass(total_length)
+        shape.friction = self.params.bac_friction
+        self.space.add(shape)
+        self.shapes[row] = shape
+
     def remove_row(self, row: int) -> None:
         """Remove the body of ``row``; the last row moves into it (as in pymunk)."""
         body, shape = self.bodies[row], self.shapes[row]
@@ -143,15 +160,19 @@ class World:
         """Fill a freshly built space's contact list without moving anything.
 
         A new space knows no contacts until it steps, but pressure and mate
-        choice read the contacts of the last step.  This runs collision
-        detection with a vanishing step (1e-9 time units) and then writes
-        every body's position, angle and velocities back exactly as they were.
+        choice read the contacts of the last step.  This runs one physics
+        step of the usual length (``pymunk_steps/substeps``: Chipmunk scales
+        the cached contact impulses by the ratio of consecutive steps, so a
+        shorter priming step would blow them up at the next one) and then
+        writes every body's position, angle and velocities back exactly as
+        they were.  The contacts and warm-start impulses it leaves are those
+        of a step from the current state.
         """
         fields = _READ & ~BF.BODY_ID
         buf = batch.Buffer()
         batch.get_space_bodies(self.space, fields, buf)
         saved = np.frombuffer(buf.float_buf(), dtype=np.float64).copy()
-        self.space.step(1e-9)
+        self.space.step(self.params.pymunk_steps / self.params.substeps)
         back = batch.Buffer()
         back.set_float_buf(saved)
         batch.set_space_bodies(self.space, fields, back)

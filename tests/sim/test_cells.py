@@ -73,3 +73,49 @@ def test_ledger_check_detects_corruption(bad):
         sim.ledger.column("daughter_b")[divided] = sim.ledger.column("daughter_a")[divided]
     with pytest.raises(AssertionError):
         check_ledger(sim)
+
+
+def _pair_sim():
+    from conjugation_env.sim import DONOR, RECIPIENT
+
+    from .helpers import make_sim
+
+    sim = make_sim(["conjugation"], parameters={"p_d": 1.0, "c_time": 50})
+    sim.add_cell(100, 100, 0.0, DONOR, elongation=(3, 3))
+    sim.add_cell(100, 109.6, 0.0, RECIPIENT)
+    sim.run(3)
+    assert len(sim.spring_remaining) == 1
+    sim.check_invariants()
+    return sim
+
+
+@pytest.mark.parametrize("damage", ["flag_without_pilus", "plasmid_without_role",
+                                    "ledger_fate", "stale_row"])
+def test_check_invariants_detects_broken_bookkeeping(damage):
+    sim = _pair_sim()
+    if damage == "flag_without_pilus":
+        sim.spring_cells = sim.spring_cells[:0]
+        sim.spring_remaining = sim.spring_remaining[:0]
+    elif damage == "plasmid_without_role":
+        sim.cells.plasmid[0] = False
+    elif damage == "ledger_fate":
+        sim.ledger.column("fate")[0] = WASHED_OUT
+    else:
+        sim.row_of_id[sim.cells.id[0]] = 1
+    with pytest.raises(AssertionError):
+        sim.check_invariants()
+
+
+def test_add_cell_refuses_bad_input():
+    from conjugation_env.sim import DONOR, PlacementError
+
+    from .helpers import make_sim
+
+    sim = make_sim([])
+    with pytest.raises(PlacementError, match="outside the domain"):
+        sim.add_cell(-1, 50, 0.0, DONOR)
+    with pytest.raises(PlacementError, match="outside the domain"):
+        sim.add_cell(50, 201, 0.0, DONOR)
+    with pytest.raises(ValueError, match="role"):
+        sim.add_cell(50, 50, 0.0, 7)
+    assert sim.cells.n == 0 and sim.ledger.n == 0

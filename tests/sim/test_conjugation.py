@@ -194,3 +194,24 @@ def test_trial_is_bernoulli_with_probability_p_d():
     sd = math.sqrt(expected * (1 - expected) / pairs)
     assert abs(sim.conjugations / pairs - expected) < 4 * sd
     assert np.count_nonzero(sim.cells.role == TRANSCONJUGANT) == sim.conjugations
+
+
+def test_mates_are_the_same_for_few_and_many_successful_trials():
+    """Mate lists agree whichever way they are gathered (few or many successes)."""
+    from conjugation_env.sim import Simulator, load_scene
+
+    scene = load_scene("plain")
+    sim = Simulator(scene, scene.build_parameters({"growth_speed": 3}), seed=2)
+    sim.run(120)
+    rows = np.arange(sim.cells.n)
+    assert len(rows) > 40
+    many = sim._mates(rows)
+    few = [m for k in range(0, len(rows), 8) for m in sim._mates(rows[k:k + 8])]
+    assert len(many) == len(few) == len(rows)
+    for r, (a, b) in enumerate(zip(many, few, strict=True)):
+        assert np.array_equal(a, b), r
+    # and they are exactly the cells whose rods touch (pymunk contacts with walls excluded)
+    ra, rb, _ = sim.world.contacts()
+    pairs = {(min(a, b), max(a, b)) for a, b in zip(ra.tolist(), rb.tolist(), strict=True)
+             if a >= 0 and b >= 0}
+    assert sum(len(m) for m in many) == 2 * len(pairs) > 0

@@ -119,8 +119,9 @@ def test_neighbour_pressure_counts_cells():
                    parameters={"growth_speed": 2, "max_overlap": 3})
     w = sim.params.width
     centre = sim.add_cell(150, 150, 0.0, RECIPIENT)
-    # four neighbours, two along each flank, pressing slightly into the centre cell
-    for dx in (-4.0, 4.0):
+    # four neighbours, two along each flank (end to end, not touching each other),
+    # pressing slightly into the centre cell
+    for dx in (-7.6, 7.6):
         for dy in (-1.0, 1.0):
             sim.add_cell(150 + dx, 150 + dy * (2 * w - 0.4), 0.0, RECIPIENT)
     sim.step()
@@ -135,3 +136,26 @@ def test_neighbour_pressure_counts_cells():
     # the neighbours (two contacts each at most) did grow in the same tick
     others = [r for r in range(sim.cells.n) if r != row_of(sim, centre)]
     assert np.all(sim.cells.elongation[others] >= 1)
+
+
+def test_mass_follows_the_area_as_cells_grow_and_divide():
+    import pymunk
+
+    from conjugation_env.sim.params import rod_area
+
+    sim = make_sim(["growth", "division"], parameters={"growth_speed": 2, "max_overlap": 9})
+    sim.add_cell(100, 100, 0.4, RECIPIENT, elongation=(4, 5))
+    p = sim.params
+    for _ in range(40):
+        sim.step()
+        for row in range(sim.cells.n):
+            total = p.length + sim.cells.elongation[row]
+            body, shape = sim.world.bodies[row], sim.world.shapes[row]
+            mass = p.cell_density * rod_area(p.width, total)
+            assert body.mass == pytest.approx(mass, rel=1e-12)
+            moment = pymunk.moment_for_segment(mass, shape.a, shape.b, shape.radius)
+            assert body.moment == pytest.approx(moment, rel=1e-9)
+    assert sim.ledger.counts()["divided"] >= 1
+    newborn = make_sim([])
+    newborn.add_cell(50, 50, 0.0, RECIPIENT)
+    assert newborn.world.bodies[0].mass == pytest.approx(p.bac_mass)  # bac_mass at birth

@@ -1,0 +1,139 @@
+"""Parameters: reference defaults, derived values, and refusal of bad values."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from conjugation_env.sim import PARAMETER_TABLE, ParameterError, Parameters
+
+
+def _refused(match_name: str, range_text: str | None, **values):
+    with pytest.raises(ParameterError) as e:
+        Parameters.from_mapping(values)
+    msg = str(e.value)
+    assert match_name in msg, msg
+    if range_text is not None:
+        assert range_text in msg, msg
+    return msg
+
+
+def test_reference_defaults_and_derived_values():
+    p = Parameters()
+    assert (p.width, p.length, p.growth_speed, p.real_Gt, p.max_overlap) == (5, 15, 30, 100, 5)
+    assert (p.p_d, p.p_t1, p.p_t2, p.c_time, p.cell_infancy) == (0.001, 0.02, 0.05, 10, 0.2)
+    assert (p.spring_rest_length, p.spring_stiffness, p.spring_damping) == (10, 10, 100)
+    assert (p.pymunk_steps, p.bac_mass, p.bac_friction, p.network_steps) == (0.2, 10, 10, 18)
+    assert p.Gt == 450 and p.iterations_per_minute == 4.5
+    assert p.program_dt == pytest.approx(18 / 450)
+    assert p.minutes_to_iterations(100) == 450
+    q = p.replace(length=24, growth_speed=20, real_Gt=60)
+    assert q.Gt == 480 and q.iterations_per_minute == 8
+
+
+@pytest.mark.parametrize("name, value", [("p_d", 1.5), ("p_t1", -0.1), ("p_t2", 1.0001),
+                                         ("cell_infancy", 2.0)])
+def test_probability_outside_unit_interval(name, value):
+    _refused(name, "[0, 1]", **{name: value})
+
+
+@pytest.mark.parametrize("name, value, text", [
+    ("width", 0, "(0, inf"), ("width", -2.0, "(0, inf"), ("length", -1, "(0, inf"),
+    ("pymunk_steps", 0, "(0, inf"), ("real_Gt", 0, "(0, inf"),
+    ("bac_mass", 0.0, "(0, inf"), ("network_steps", 0, "(0, inf"),
+    ("growth_speed", 0, "[1, inf"), ("c_time", 0, "[1, inf"),
+    ("max_overlap", 0, "[1, inf"), ("spring_stiffness", -1, "[0, inf"),
+    ("number_donors", -1, "[0, inf"), ("damping", 0.0, "(0, 1]")])
+def test_non_positive_sizes_and_times(name, value, text):
+    _refused(name, text, **{name: value})
+
+
+@pytest.mark.parametrize("name, value, text", [
+    ("p_d", math.nan, "[0, 1]"), ("width", math.nan, "(0, inf"),
+    ("length", math.inf, "(0, inf"), ("real_Gt", -math.inf, "(0, inf"),
+    ("growth_speed", math.nan, "integer"), ("c_time", math.inf, "integer")])
+def test_nan_and_inf(name, value, text):
+    _refused(name, text, **{name: value})
+
+
+@pytest.mark.parametrize("name, value, text", [
+    ("growth_speed", 2.5, "integer"), ("growth_speed", "30", "integer"),
+    ("c_time", 10.5, "integer"), ("width", "5", "(0, inf"), ("p_d", None, "[0, 1]"),
+    ("transconjugants_donate", 1, "true or false"),
+    ("transconjugants_donate", "yes", "true or false"),
+    ("p_d", True, "[0, 1]"), ("growth_speed", True, "integer"),
+    ("solver_mode", "fast", "'baseline', 'auto'")])
+def test_wrong_type(name, value, text):
+    _refused(name, text, **{name: value})
+
+
+@pytest.mark.parametrize("name, value, text", [("width", 0, "(0, inf)"),
+                                               ("growth_speed", 0, "[1, inf)")])
+def test_unbounded_range_is_written_open(name, value, text):
+    """inf is refused, so an unbounded end reads '(0, inf)', not '(0, inf]'."""
+    _refused(name, text, **{name: value})
+
+
+def test_integral_floats_and_ints_are_normalised():
+    p = Parameters.from_mapping({"growth_speed": 30.0, "width": 4, "c_time": 12.0})
+    assert type(p.growth_speed) is int and p.growth_speed == 30
+    assert type(p.width) is float and p.width == 4.0
+    assert type(p.c_time) is int
+
+
+def test_unknown_name_refused_with_accepted_names():
+    msg = _refused("nope", None, nope=1)
+    assert "unknown parameter" in msg and "p_d" in msg and "growth_speed" in msg
+
+
+@pytest.mark.parametrize("name", ["Gt", "iterations_per_minute", "cell_density"])
+def test_derived_values_refused(name):
+    msg = _refused(name, None, **{name: 450})
+    assert "derived" in msg and "growth_speed" in msg
+
+
+@pytest.mark.parametrize("width, length", [(5, 10), (5, 9), (7.5, 15)])
+def test_rod_shorter_than_its_width_refused(width, length):
+    msg = _refused("length", "(2*width, inf)", width=width, length=length)
+    assert "width" in msg
+    Parameters(width=width, length=2 * width + 0.5)  # just longer is fine
+
+
+def test_constructor_validates_too():
+    with pytest.raises(ParameterError, match=r"p_d.*\[0, 1\]"):
+        Parameters(p_d=3.0)
+    with pytest.raises(ParameterError, match="width"):
+        Parameters().replace(width=-1)
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("p_d=0.5", ("p_d", 0.5)), (" growth_speed = 12 ", ("growth_speed", 12)),
+    ("transconjugants_donate=false", ("transconjugants_donate", False)),
+    ("transconjugants_donate=Yes", ("transconjugants_donate", True)),
+    ("solver_mode=auto", ("solver_mode", "auto"))])
+def test_parse_assignment(text, expected):
+    name, value = Parameters.parse_assignment(text)
+    assert (name, value) == expected and type(value) is type(expected[1])
+    assert getattr(Parameters.from_mapping({name: value}), name) == expected[1]
+
+
+@pytest.mark.parametrize("text, names", [
+    ("p_d=abc", ["p_d", "[0, 1]"]), ("growth_speed=2.5", ["growth_speed", "integer"]),
+    ("transconjugants_donate=maybe", ["transconjugants_donate", "true or false"]),
+    ("nope=3", ["nope", "unknown parameter"]), ("p_d", ["NAME=VALUE"]),
+    ("Gt=3", ["Gt", "derived"])])
+def test_parse_assignment_refused(text, names):
+    with pytest.raises(ParameterError) as e:
+        Parameters.parse_assignment(text)
+    for n in names:
+        assert n in str(e.value)
+
+
+def test_parameter_table_documents_every_parameter():
+    names = [row[0] for row in PARAMETER_TABLE]
+    assert names == list(Parameters.names())
+    assert all(row[3] for row in PARAMETER_TABLE)  # each has a description
+    d = Parameters().to_dict()
+    assert set(d) == set(names)
+    assert Parameters.from_mapping(d) == Parameters()

@@ -1,0 +1,285 @@
+"""Snapshot and restore: bit-identical continuation; bad files refused clearly."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+from conjugation_env.sim import DONOR, RECIPIENT, Simulator, load_scene, scene_from_mapping
+from conjugation_env.sim.snapshot import SnapshotError
+
+from .helpers import assert_same_state, full_state, make_sim, scene_mapping, tube_walls
+
+
+def _plain_sim(seed=4):
+    scene = load_scene("plain")
+    params = scene.build_parameters({"growth_speed": 3, "p_d": 0.05, "p_t1": 0.2,
+                                     "p_t2": 0.2, "c_time": 12})
+    return Simulator(scene, params, seed=seed)
+
+
+def _program_sim(seed=6):
+    data = scene_mapping(
+        ["growth", "division", "conjugation", "program", "washout"], width=220, height=220,
+        open_sides=["left", "right"], program="oscillator",
+        populations=[{"role": "donor", "count": 6, "region": [60, 60, 160, 160],
+                      "elongation": "random"},
+                     {"role": "recipient", "count": 8, "region": [40, 40, 180, 180],
+                      "elongation": "random"}],
+        parameters={"growth_speed": 3, "p_d": 0.1, "p_t1": 0.2, "p_t2": 0.2, "c_time": 8,
+                    "network_substeps": 10})
+    return Simulator(scene_from_mapping(data), seed=seed)
+
+
+def _continue_identically(sim, tmp_path, k, m):
+    sim.run(k)
+    path = sim.snapshot(tmp_path / "snap.npz", extra={"note": "hello"})
+    restored = Simulator.restore(path)
+    assert_same_state(sim, restored)
+    assert restored.seed == sim.seed and restored.params == sim.params
+    assert restored.scene.name == sim.scene.name and restored.effects == sim.effects
+    for _ in range(m):
+        sim.step()
+        restored.step()
+    assert_same_state(sim, restored)
+    restored.check_invariants()
+    return sim, restored
+
+
+def test_plain_scene_continues_bit_identically(tmp_path):
+    sim, restored = _continue_identically(_plain_sim(), tmp_path, k=97, m=120)
+    # the continuation did something worth comparing
+    assert sim.ledger.counts()["divided"] > 10
+    assert sim.conjugations > 0
+    assert np.abs(sim.world.velocities()).max() > 0
+
+
+def test_snapshot_with_live_pili_continues_bit_identically(tmp_path):
+    sim = _plain_sim(seed=9)
+    # run until some pili are active
+    while len(sim.spring_remaining) == 0:
+        sim.step()
+        assert sim.iteration < 400
+    sim, restored = _continue_identically(sim, tmp_path, k=1, m=60)
+    assert restored.conjugations == sim.conjugations
+
+
+def test_program_scene_continues_bit_identically(tmp_path):
+    sim, restored = _continue_identically(_program_sim(), tmp_path, k=80, m=80)
+    assert restored.program is not None
+    assert type(restored.program) is type(sim.program)
+    assert restored.cells.program.shape[1] == 2
+    assert np.abs(sim.cells.program).max() > 0 and np.isfinite(sim.cells.program).all()
+    assert sim.ledger.counts()["washed_out"] + sim.ledger.counts()["divided"] > 0
+
+
+def test_restore_keeps_extra_and_metadata(tmp_path):
+    from conjugation_env.sim.snapshot import load_snapshot
+
+    sim = _plain_sim()
+    sim.run(10)
+    sim.snapshot(tmp_path / "s.npz", extra={"metrics": [1, 2, 3]})
+    restored, extra = load_snapshot(tmp_path / "s.npz")
+    assert extra == {"metrics": [1, 2, 3]}
+    assert restored.iteration == 10
+    assert restored.minutes == sim.minutes
+
+
+def test_two_restores_of_one_snapshot_agree(tmp_path):
+    sim = _program_sim()
+    sim.run(30)
+    path = sim.snapshot(tmp_path / "s.npz")
+    a, b = Simulator.restore(path), Simulator.restore(path)
+    a.run(50)
+    b.run(50)
+    assert_same_state(a, b)
+
+
+def test_snapshot_does_not_change_the_state(tmp_path):
+    sim = _plain_sim()
+    sim.run(20)
+    before = full_state(sim)
+    sim.snapshot(tmp_path / "s.npz")
+    after = full_state(sim)
+    for k, v in before.items():
+        assert np.array_equal(v, after[k]) if isinstance(v, np.ndarray) else v == after[k], k
+
+
+def test_snapshot_keeps_pressure_at_the_next_growth_tick(tmp_path):
+    sim = make_sim(["growth"], walls=tube_walls(20, 180, 100),
+                   parameters={"growth_speed": 3, "max_overlap": 2})
+    sim.add_cell(100, 100, 0.0, RECIPIENT)
+    sim.run(11)                     # the next step (iteration 11) is a growth tick
+    assert sim.cells.elongation[0] == 0
+    restored = Simulator.restore(sim.snapshot(tmp_path / "s.npz"))
+    restored.step()
+    assert restored.cells.elongation[0] == 0, "a squeezed cell grew after restore"
+
+
+def test_snapshot_keeps_mates_for_the_next_conjugation_trial(tmp_path):
+    sim = make_sim(["conjugation"], parameters={"p_d": 1.0})
+    sim.add_cell(100, 100, 0.0, DONOR, elongation=(3, 3))
+    sim.add_cell(100, 109.6, 0.0, RECIPIENT)
+    sim.run(1)                      # contacts exist now; no pilus yet
+    assert sim.conjugations == 0
+    restored = Simulator.restore(sim.snapshot(tmp_path / "s.npz"))
+    restored.step()
+    assert restored.conjugations == 1
+
+
+def test_snapshot_does_not_perturb_the_physics(tmp_path):
+    """Runs that take or restore a snapshot stay close to one that does not (no kick)."""
+    a, b = _plain_sim(), _plain_sim()
+    a.run(150)
+    b.run(150)
+    assert a.cells.n > 100
+    c = Simulator.restore(a.snapshot(tmp_path / "s.npz"))
+    vmax = np.abs(b.world.velocities()).max()
+    assert vmax > 0  # cells are moving
+    for _ in range(3):
+        for sim in (a, b, c):
+            sim.step()
+        for sim in (a, c):
+            assert np.abs(sim.world.velocities()).max() < 10 * vmax + 1.0
+            if sim.cells.n == b.cells.n:
+                gap = np.abs(sim.world.positions() - b.world.positions()).max()
+                assert gap < 0.5 * sim.params.width
+    assert a.ledger.counts()["washed_out"] == b.ledger.counts()["washed_out"]
+
+
+# --- bad files ------------------------------------------------------------------
+@pytest.fixture
+def good_snapshot(tmp_path):
+    sim = _plain_sim()
+    sim.run(5)
+    return sim.snapshot(tmp_path / "good.npz")
+
+
+def test_missing_snapshot(tmp_path):
+    with pytest.raises(SnapshotError, match="no such file"):
+        Simulator.restore(tmp_path / "absent.npz")
+
+
+@pytest.mark.parametrize("keep", [0.0, 0.1, 0.5, 0.9])
+def test_truncated_snapshot(good_snapshot, keep):
+    data = good_snapshot.read_bytes()
+    good_snapshot.write_bytes(data[: int(len(data) * keep)])
+    with pytest.raises(SnapshotError, match=r"(unreadable|truncated|corrupt)") as e:
+        Simulator.restore(good_snapshot)
+    assert str(good_snapshot) in str(e.value)
+
+
+def test_garbage_snapshot(tmp_path):
+    path = tmp_path / "garbage.npz"
+    path.write_bytes(b"this is not a snapshot at all" * 50)
+    with pytest.raises(SnapshotError, match="unreadable"):
+        Simulator.restore(path)
+
+
+def _corrupt_member(path, name: str, out) -> None:
+    """Flip 8 bytes in the middle of one member's compressed data."""
+    data = bytearray(path.read_bytes())
+    with zipfile.ZipFile(path) as z:
+        info = z.getinfo(name)
+    hdr = info.header_offset
+    start = hdr + 30 + int.from_bytes(data[hdr + 26:hdr + 28], "little") \
+        + int.from_bytes(data[hdr + 28:hdr + 30], "little")
+    mid = start + info.compress_size // 2
+    for i in range(mid, min(mid + 8, start + info.compress_size)):
+        data[i] ^= 0xFF
+    out.write_bytes(bytes(data))
+
+
+def test_corrupted_member_data(good_snapshot, tmp_path):
+    with zipfile.ZipFile(good_snapshot) as z:
+        names = z.namelist()
+    assert len(names) > 10
+    escaped = []
+    for name in names:
+        bad = tmp_path / f"bad_{name}.npz"
+        _corrupt_member(good_snapshot, name, bad)
+        try:
+            Simulator.restore(bad)
+        except SnapshotError:
+            continue
+        except Exception as e:  # collect whatever escapes
+            escaped.append(f"{name}: {type(e).__module__}.{type(e).__name__}")
+        else:
+            escaped.append(f"{name}: restored without error")
+    assert not escaped, escaped
+
+
+def _rewrite(path, change):
+    with np.load(path, allow_pickle=False) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    change(arrays)
+    np.savez_compressed(path, **arrays)
+
+
+def _meta(arrays):
+    return json.loads(bytes(arrays["meta"]).decode())
+
+
+def _set_meta(arrays, meta):
+    arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+
+
+def test_npz_without_meta(tmp_path):
+    path = tmp_path / "plain.npz"
+    np.savez(path, x=np.arange(3))
+    with pytest.raises(SnapshotError, match="not a conjugation_env snapshot"):
+        Simulator.restore(path)
+
+
+def test_other_format_version(good_snapshot):
+    def change(a):
+        meta = _meta(a)
+        meta["format_version"] = 999
+        _set_meta(a, meta)
+
+    _rewrite(good_snapshot, change)
+    with pytest.raises(SnapshotError, match="format version 999"):
+        Simulator.restore(good_snapshot)
+
+
+def test_corrupt_metadata(good_snapshot):
+    def change(a):
+        a["meta"] = np.frombuffer(b"{not json", dtype=np.uint8)
+
+    _rewrite(good_snapshot, change)
+    with pytest.raises(SnapshotError, match="corrupt metadata"):
+        Simulator.restore(good_snapshot)
+
+
+@pytest.mark.parametrize("damage", ["drop_column", "short_column", "pilus_to_dead_cell",
+                                    "bad_parameter"])
+def test_inconsistent_content(good_snapshot, damage):
+    def change(a):
+        if damage == "drop_column":
+            del a["body_velocity"]
+        elif damage == "short_column":
+            a["cell_role"] = a["cell_role"][:-1]
+        elif damage == "pilus_to_dead_cell":
+            a["spring_cells"] = np.array([[0, 10_000]])
+            a["spring_remaining"] = np.array([3])
+        else:
+            meta = _meta(a)
+            meta["parameters"]["p_d"] = 2.0
+            _set_meta(a, meta)
+
+    _rewrite(good_snapshot, change)
+    with pytest.raises(SnapshotError, match="inconsistent content") as e:
+        Simulator.restore(good_snapshot)
+    assert str(good_snapshot) in str(e.value)
+
+
+def test_snapshot_file_is_an_npz_without_pickles(good_snapshot):
+    with zipfile.ZipFile(good_snapshot) as z:
+        names = set(z.namelist())
+    assert "meta.npy" in names and "body_position.npy" in names
+    with np.load(good_snapshot, allow_pickle=False) as npz:
+        for k in npz.files:
+            assert npz[k].dtype != object
