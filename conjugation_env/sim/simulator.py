@@ -210,10 +210,9 @@ class Simulator:
             strain = int(cells.strain[row])
             ida = self._new_id(parent=mother, strain=strain)
             idb = self._new_id(parent=mother, strain=strain)
-            body = world.bodies[row]            # the mother's body becomes daughter A,
-            body.position = centre_a[k]         # with a fresh shape (no stale contacts)
+            body = world.bodies[row]            # the mother's body becomes daughter A
+            body.position = centre_a[k]
             body.angle = angle_a[k]
-            world.renew_shape(row, p.length)
             world.add_cell(*centre_b[k], angle_b[k], p.length, vel[k], omega[k], cid=idb)
             body.cid = ida
             self.ledger.divided(mother, (ida, idb), int(cells.role[row]), self.iteration)
@@ -227,6 +226,10 @@ class Simulator:
                 cells.age[r] = 0
                 self.row_of_id[cid] = r
             self.row_of_id[mother] = -1
+        # resized in place: removing and re-adding a shape costs pymunk a pass over
+        # every cached contact (O(N) per division); the price is that daughter A's
+        # contacts warm-start from the mother's for one step
+        world.set_lengths(ready, np.full(len(ready), p.length))
         world.invalidate()
         self._check_order()
 

@@ -119,23 +119,6 @@ class World:
             set_ends(cp, (-h, 0.0), (h, 0.0))
             set_mass(cp, m)
 
-    def renew_shape(self, row: int, total_length: float) -> None:
-        """Give row ``row`` a fresh rod shape of ``total_length`` on the same body.
-
-        Unlike :meth:`set_lengths`, this drops the shape's cached contacts, so
-        a daughter that reuses its mother's body does not inherit the mother's
-        warm-start impulses.
-        """
-        old = self.shapes[row]
-        body = old.body
-        self.space.remove(old)
-        half = 0.5 * total_length - self.params.width
-        shape = pymunk.Segment(body, (-half, 0.0), (half, 0.0), self.params.width)
-        shape.mass = self.rod_mass(total_length)
-        shape.friction = self.params.bac_friction
-        self.space.add(shape)
-        self.shapes[row] = shape
-
     def remove_row(self, row: int) -> None:
         """Remove the body of ``row``; the last row moves into it (as in pymunk)."""
         body, shape = self.bodies[row], self.shapes[row]
