@@ -46,6 +46,10 @@ STAGES = ("springs", "program", "division", "elongation", "conjugation", "washou
 #: Which scene effect turns each optional stage on.
 STAGE_EFFECT = {"springs": "conjugation", "program": "program", "division": "division",
                 "elongation": "growth", "conjugation": "conjugation", "washout": "washout"}
+#: The method that runs each stage.
+_STAGE_METHOD = {"springs": "_update_springs", "program": "_run_program",
+                 "division": "_divide", "elongation": "_elongate",
+                 "conjugation": "_conjugate", "washout": "_wash_out", "physics": "_physics"}
 #: Gap left between the two daughters at division (fraction of ``width``).
 DIVISION_GAP = 0.05
 
@@ -92,8 +96,11 @@ class Simulator:
         self.iteration = 0
         #: Seconds spent in each stage since construction (only active stages grow).
         self.timings: dict[str, float] = dict.fromkeys(STAGES, 0.0)
-        self.active_stages = tuple(s for s in STAGES
-                                   if s == "physics" or STAGE_EFFECT[s] in self.effects)
+        #: The stages this scene runs, in order; absent effects are not in it.
+        self.active_stages = tuple(
+            s for s in STAGES if s == "physics"
+            or (STAGE_EFFECT[s] in self.effects
+                and (s != "program" or self.program is not None)))
         # pili: one entry per active spring
         self._springs: list[pymunk.DampedSpring] = []
         self.spring_cells = np.zeros((0, 2), dtype=np.int64)  # cell ids
@@ -109,44 +116,26 @@ class Simulator:
     # The iteration
     # ======================================================================
     def step(self) -> None:
-        """Advance one iteration: the model's seven stages in order."""
+        """Advance one iteration: the scene's stages in the model's order.
+
+        1. springs (conjugation)   2. program (program)   3. division (division)
+        4. elongation (growth)     5. conjugation (conjugation)
+        6. wash-out (washout)      7. physics (always)
+        """
         t = time.perf_counter
-        timings, effects = self.timings, self.effects
+        timings = self.timings
         t0 = t()
-        if "conjugation" in effects:
-            self._update_springs()                  # 1. springs
+        for name in self.active_stages:
+            getattr(self, _STAGE_METHOD[name])()
             t1 = t()
-            timings["springs"] += t1 - t0
+            timings[name] += t1 - t0
             t0 = t1
-        if self.program is not None:
-            self._run_program()                     # 2. program
-            t1 = t()
-            timings["program"] += t1 - t0
-            t0 = t1
-        if "division" in effects:
-            self._divide()                          # 3. division
-            t1 = t()
-            timings["division"] += t1 - t0
-            t0 = t1
-        if "growth" in effects:
-            self._elongate()                        # 4. elongation
-            t1 = t()
-            timings["elongation"] += t1 - t0
-            t0 = t1
-        if "conjugation" in effects:
-            self._conjugate()                       # 5. conjugation
-            t1 = t()
-            timings["conjugation"] += t1 - t0
-            t0 = t1
-        if "washout" in effects:
-            self._wash_out()                        # 6. wash-out
-            t1 = t()
-            timings["washout"] += t1 - t0
-            t0 = t1
-        self.world.step()                           # 7. physics
         self.cells.column("age")[:] += 1
         self.iteration += 1
-        timings["physics"] += t() - t0
+
+    def _physics(self) -> None:
+        """Stage 7: the pymunk step."""
+        self.world.step()
 
     def run(self, iterations: int) -> None:
         """Step ``iterations`` times."""
