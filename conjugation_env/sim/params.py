@@ -114,6 +114,15 @@ class Parameters:
         10.0, "Constraint error-correction bias of the pilus (pymunk max_bias). "
         "Chipmunk's DampedSpring applies no positional correction, so this value "
         "is stored and set on the spring but changes nothing", "1/time", lo=0.0)
+    # --- flow (scenes with the flow effect) --------------------------------
+    flow_strength: float = _p(10.0, "Mean inlet speed of the fluid (the flow "
+                              "field scales linearly with it; can change at any "
+                              "iteration)", "lattice units/minute", lo=0.0, paper=False)
+    flow_drag: float = _p(1.0, "Rate at which a cell's velocity relaxes toward "
+                          "the local fluid velocity", "1/time unit", lo=0.0,
+                          paper=False)
+    flow_grid: float = _p(2.5, "Grid spacing of the Stokes flow solve",
+                          "lattice units", lo=0.0, lo_open=True, paper=False)
     # --- physics ----------------------------------------------------------
     pymunk_steps: float = _p(0.2, "Physics time step of one iteration (dt)",
                              "pymunk time units", lo=0.0, lo_open=True)

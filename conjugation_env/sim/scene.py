@@ -38,6 +38,10 @@ A scene file is TOML (``.toml``) or YAML (``.yaml``/``.yml``, read with
 ``program``
     Name of the intracellular program (see :mod:`programs`), needed by the
     ``program`` effect.
+``flow``
+    ``inlets`` and ``outlets``: stretches of sides (as in ``domain.open``)
+    where fluid enters (parabolic profile, mean speed ``flow_strength``) and
+    leaves; needed by the ``flow`` effect.
 ``outputs``
     ``metrics_interval`` (simulated minutes, default 1).
 ``variants``
@@ -60,13 +64,13 @@ import yaml
 from .cells import DONOR, RECIPIENT, ROLE_NAMES, TRANSCONJUGANT
 from .params import ParameterError, Parameters
 
-__all__ = ["EFFECTS", "SceneError", "Wall", "Obstacle", "OpenBoundary", "Population",
+__all__ = ["EFFECTS", "SceneError", "Wall", "Obstacle", "OpenBoundary", "FlowSpec", "Population",
            "Scene", "load_scene", "shipped_scenes", "scene_from_mapping"]
 
 #: Effects a scene may ask for; absent ones are never built or stepped.
-EFFECTS = ("growth", "division", "conjugation", "program", "washout")
+EFFECTS = ("growth", "division", "conjugation", "program", "washout", "flow")
 SIDES = ("left", "right", "bottom", "top")
-_TOP_KEYS = {"name", "description", "minutes", "effects", "domain", "walls", "obstacles",
+_TOP_KEYS = {"name", "description", "minutes", "effects", "domain", "walls", "obstacles", "flow",
              "populations", "parameters", "monitor", "program", "outputs", "variants"}
 
 
@@ -101,6 +105,20 @@ class OpenBoundary:
 
 
 @dataclass(frozen=True)
+class FlowSpec:
+    """Where fluid enters and leaves the domain (for the ``flow`` effect).
+
+    ``inlets`` and ``outlets`` are stretches of the window's sides.  Fluid
+    enters through the inlets with a parabolic profile whose mean speed is the
+    flow strength (parameter ``flow_strength``) and leaves through the outlets
+    (zero pressure); every wall, column and closed side is no-slip.
+    """
+
+    inlets: tuple[OpenBoundary, ...]
+    outlets: tuple[OpenBoundary, ...]
+
+
+@dataclass(frozen=True)
 class Population:
     """An initial population of one strain and role."""
 
@@ -132,6 +150,7 @@ class Scene:
     monitor_region: tuple[float, float, float, float]
     program: str | None
     metrics_interval: float
+    flow: FlowSpec | None = None
     source: Mapping[str, Any] = field(repr=False, compare=False, default_factory=dict)
 
     @property
@@ -228,24 +247,7 @@ def scene_from_mapping(data: Mapping[str, Any], name: str = "scene",
     width = _number(name, "domain.width", dom.get("width", 1000), positive=True)
     height = _number(name, "domain.height", dom.get("height", 1000), positive=True)
     axis = _number(name, "domain.axis", dom.get("axis", 0.0))
-    opens = []
-    open_raw = dom.get("open", [])
-    if not isinstance(open_raw, (list, tuple)):
-        raise _err(name, "domain.open", "expected a list of sides or {side, from, to} tables")
-    for i, o in enumerate(open_raw):
-        where = f"domain.open[{i}]"
-        if isinstance(o, str):
-            o = {"side": o}
-        o = _table(name, where, o, {"side", "from", "to"})
-        side = o.get("side")
-        if side not in SIDES:
-            raise _err(name, where, f"side {side!r} is not one of {list(SIDES)}")
-        extent = height if side in ("left", "right") else width
-        lo = _number(name, where + ".from", o.get("from", 0.0))
-        hi = _number(name, where + ".to", o.get("to", extent))
-        if not (0 <= lo < hi <= extent):
-            raise _err(name, where, f"expected 0 <= from < to <= {extent:g}, got {lo:g}, {hi:g}")
-        opens.append(OpenBoundary(side, lo, hi))
+    opens = _stretches(name, "domain.open", dom.get("open", []), width, height)
     if "washout" in effects and not opens:
         raise _err(name, "effects", "'washout' needs at least one open boundary in domain.open")
 
@@ -332,6 +334,17 @@ def scene_from_mapping(data: Mapping[str, Any], name: str = "scene",
         if program not in PROGRAMS:
             raise _err(name, "program", f"unknown program {program!r}; known: {sorted(PROGRAMS)}")
 
+    flow = None
+    if "flow" in data:
+        fl = _table(name, "flow", data["flow"], {"inlets", "outlets"})
+        inlets = _stretches(name, "flow.inlets", fl.get("inlets", []), width, height)
+        outlets = _stretches(name, "flow.outlets", fl.get("outlets", []), width, height)
+        if not inlets or not outlets:
+            raise _err(name, "flow", "a flow needs at least one inlet and one outlet")
+        flow = FlowSpec(inlets, outlets)
+    if "flow" in effects and flow is None:
+        raise _err(name, "effects", "'flow' needs a [flow] table with inlets and outlets")
+
     out = _table(name, "outputs", data.get("outputs", {}), {"metrics_interval"})
     metrics_interval = _number(name, "outputs.metrics_interval",
                                out.get("metrics_interval", 1.0), positive=True)
@@ -340,7 +353,30 @@ def scene_from_mapping(data: Mapping[str, Any], name: str = "scene",
                  width=width, height=height, open_boundaries=tuple(opens), axis=axis,
                  walls=tuple(walls), obstacles=tuple(obstacles), populations=tuple(pops),
                  parameters=dict(params), monitor_region=monitor, program=program,
-                 metrics_interval=metrics_interval, source=data)
+                 metrics_interval=metrics_interval, flow=flow, source=data)
+
+
+def _stretches(scene: str, where: str, raw: Any, width: float, height: float
+               ) -> tuple[OpenBoundary, ...]:
+    """Parse a list of sides or ``{side, from, to}`` stretches of the window."""
+    if not isinstance(raw, (list, tuple)):
+        raise _err(scene, where, "expected a list of sides or {side, from, to} tables")
+    out = []
+    for i, o in enumerate(raw):
+        at = f"{where}[{i}]"
+        if isinstance(o, str):
+            o = {"side": o}
+        o = _table(scene, at, o, {"side", "from", "to"})
+        side = o.get("side")
+        if side not in SIDES:
+            raise _err(scene, at, f"side {side!r} is not one of {list(SIDES)}")
+        extent = height if side in ("left", "right") else width
+        lo = _number(scene, at + ".from", o.get("from", 0.0))
+        hi = _number(scene, at + ".to", o.get("to", extent))
+        if not (0 <= lo < hi <= extent):
+            raise _err(scene, at, f"expected 0 <= from < to <= {extent:g}, got {lo:g}, {hi:g}")
+        out.append(OpenBoundary(side, lo, hi))
+    return tuple(out)
 
 
 def _list(scene: str, where: str, v: Any) -> list[Any]:

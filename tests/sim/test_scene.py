@@ -204,7 +204,7 @@ def test_effects_default_and_all_known():
     del data["effects"]
     s = scene_from_mapping(data)
     assert s.effects == frozenset({"growth", "division", "conjugation"})
-    assert set(EFFECTS) == {"growth", "division", "conjugation", "program", "washout"}
+    assert set(EFFECTS) == {"growth", "division", "conjugation", "program", "washout", "flow"}
 
 
 # --- shipped scenes -------------------------------------------------------------
