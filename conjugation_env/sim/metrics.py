@@ -23,6 +23,8 @@ Columns (one row per sample):
 ``overlap_mean``, ``overlap_max``
     Penetration depth of touching pairs, as a fraction of the cell width
     2*width (mean over pairs, and the maximum).
+``recipients_touching_carrier``, ``recipients_touching_donor``, ``interstrain_contacts``
+    Contact-based mixing indices (see :func:`mixing_indices`).
 ``program_max_<species>``
     Largest program level over cells (scenes with a program).
 """
@@ -39,7 +41,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .cells import WASHED_OUT
+from .cells import DONOR, RECIPIENT, WASHED_OUT
 from .io import atomic_write_text
 from .params import rod_area
 
@@ -86,17 +88,51 @@ def sample_metrics(sim: Simulator) -> dict[str, float]:
             row["velocity_gradient"] = float((d0 @ (speed - speed.mean())) / (d0 @ d0))
         else:
             row["velocity_gradient"] = 0.0
-        _, _, depth = world.contacts()
+        ra, rb, depth = world.contacts()
         frac = np.sort(depth) / (2 * p.width)  # sorted: a sum independent of pair order
         row["overlap_mean"] = float(frac.mean()) if len(frac) else 0.0
         row["overlap_max"] = float(frac.max()) if len(frac) else 0.0
+        row.update(mixing_indices(sim, ra, rb))
     else:
         row.update(cells_in_region=0, density=0.0, order_cos=0.0, order_nematic=0.0,
-                   velocity_gradient=0.0, overlap_mean=0.0, overlap_max=0.0)
+                   velocity_gradient=0.0, overlap_mean=0.0, overlap_max=0.0,
+                   recipients_touching_carrier=0.0, recipients_touching_donor=0.0,
+                   interstrain_contacts=0.0)
     if sim.program is not None:
         for k, name in enumerate(sim.program.species):
             row[f"program_max_{name}"] = float(cells.program[:, k].max()) if n else 0.0
     return row
+
+
+def mixing_indices(sim: Simulator, ra: np.ndarray | None = None,
+                   rb: np.ndarray | None = None) -> dict[str, float]:
+    """Contact-based mixing indices of the living population.
+
+    ``recipients_touching_carrier``: share of recipients touching a plasmid
+    carrier (donor or transconjugant); ``recipients_touching_donor``: share
+    touching a donor; ``interstrain_contacts``: share of cell-cell contacts
+    that join two different strains.  ``ra, rb``: contacts from
+    ``sim.world.contacts()`` (read if not given).
+    """
+    if ra is None or rb is None:
+        ra, rb, _ = sim.world.contacts()
+    cells = sim.cells
+    pair = (ra >= 0) & (rb >= 0)
+    ra, rb = ra[pair], rb[pair]
+    role, plasmid = cells.role, cells.plasmid
+    rec = role == RECIPIENT
+    out = {}
+    for key, partner in (("recipients_touching_carrier", plasmid),
+                         ("recipients_touching_donor", role == DONOR)):
+        hit = np.zeros(cells.n, dtype=bool)
+        hit[ra[partner[rb]]] = True
+        hit[rb[partner[ra]]] = True
+        n_rec = int(np.count_nonzero(rec))
+        out[key] = float(np.count_nonzero(hit & rec) / n_rec) if n_rec else 0.0
+    strain = cells.strain
+    out["interstrain_contacts"] = (float(np.count_nonzero(strain[ra] != strain[rb]) / len(ra))
+                                   if len(ra) else 0.0)
+    return out
 
 
 class MetricsRecorder:

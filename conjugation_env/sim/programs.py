@@ -8,16 +8,24 @@ transconjugants start from zero (the plasmid is copied, not the state).
 
 To add a circuit, subclass :class:`Program` and register it in
 :data:`PROGRAMS` (or pass an instance to the simulator).
+
+Stochastic programs (``stochastic = True``, e.g.
+:class:`StochasticTwoComponentOscillator`) draw their noise from the numpy
+``Generator`` passed as ``advance(..., rng=...)``; the simulator passes its own
+seeded generator, so a run stays deterministic for a given seed.
+Deterministic programs ignore ``rng``.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-__all__ = ["Program", "TwoComponentOscillator", "PROGRAMS", "rk4_step"]
+__all__ = ["Program", "TwoComponentOscillator", "StochasticTwoComponentOscillator", "PROGRAMS",
+           "rk4_step"]
 
 
 class Program:
@@ -31,6 +39,11 @@ class Program:
     #: Largest RK4 step (ODE time units) that is stable and accurate for this
     #: circuit; the simulator substeps automatically to stay below it.
     max_step: float | None = None
+    #: True when :meth:`advance` draws random numbers (it then needs ``rng``).
+    stochastic: bool = False
+    #: Level of species 0 rendered at full green (GFP) intensity; ``None``: the
+    #: renderer picks a scale (see :mod:`conjugation_env.sim.render`).
+    display_scale: float | None = None
 
     def substeps(self, dt: float, minimum: int = 1) -> int:
         """RK4 steps needed to integrate ``dt`` with steps of at most ``max_step``."""
@@ -46,8 +59,13 @@ class Program:
         """d(state)/dt for an ``(n_cells, n_species)`` array (autonomous ODE)."""
         raise NotImplementedError
 
-    def advance(self, state: np.ndarray, dt: float, steps: int) -> np.ndarray:
-        """Integrate ``state`` by ``dt`` ODE time units in ``steps`` RK4 steps."""
+    def advance(self, state: np.ndarray, dt: float, steps: int,
+                rng: np.random.Generator | None = None) -> np.ndarray:
+        """Integrate ``state`` by ``dt`` ODE time units in ``steps`` RK4 steps.
+
+        ``rng`` is the simulator's random generator; deterministic programs
+        ignore it (stochastic ones override this method and need it).
+        """
         h = dt / steps
         for _ in range(steps):
             state = rk4_step(self.rhs, state, h)
@@ -84,6 +102,8 @@ class TwoComponentOscillator(Program):
     gamma: float = 0.0767
     species: tuple[str, ...] = ("x", "y")
     max_step: float | None = 0.01
+    #: x on the limit cycle peaks near 75 (76.3 on the first rise from zero).
+    display_scale: ClassVar[float] = 75.0
 
     def rhs(self, state: np.ndarray) -> np.ndarray:
         x, y = state[:, 0], state[:, 1]
@@ -94,6 +114,99 @@ class TwoComponentOscillator(Program):
         out[:, 1] = self.delta * self.gamma * act / (1.0 + x2) - y
         return out
 
+    def propensities(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Production and degradation rates, each ``(n_cells, 2)``, of x and y.
+
+        ``rhs = production - degradation``:
+        production  = (Δξ(1 + ρx²)/(1 + x² + σy²),  Δγ(1 + ρx²)/(1 + x²)),
+        degradation = (Δx, y).
+        Concentrations are read as ``max(., 0)``, so every rate is >= 0 and the
+        degradation of an absent species is zero.
+        """
+        x = np.maximum(state[:, 0], 0.0)
+        y = np.maximum(state[:, 1], 0.0)
+        x2 = x * x
+        act = 1.0 + self.rho * x2
+        prod = np.empty((len(state), 2))
+        deg = np.empty((len(state), 2))
+        prod[:, 0] = self.delta * self.xi * act / (1.0 + x2 + self.sigma * y * y)
+        prod[:, 1] = self.delta * self.gamma * act / (1.0 + x2)
+        deg[:, 0] = self.delta * x
+        deg[:, 1] = y
+        return prod, deg
+
+
+@dataclass(frozen=True)
+class StochasticTwoComponentOscillator(TwoComponentOscillator):
+    """The two-component oscillator with intrinsic noise: a chemical Langevin equation.
+
+    Each species has one production and one degradation channel, with the
+    propensities of :meth:`TwoComponentOscillator.propensities` (so the drift
+    is exactly the deterministic ``rhs``).  With ``Ω = volume`` (molecules per
+    unit concentration), the CLE in concentration units is
+
+        dx = (a⁺ₓ − a⁻ₓ) dt + sqrt((a⁺ₓ + a⁻ₓ)/Ω) dWₓ,
+        dy = (a⁺ᵧ − a⁻ᵧ) dt + sqrt((a⁺ᵧ + a⁻ᵧ)/Ω) dWᵧ,
+
+    (the two channels' independent Wiener terms of each species summed into
+    one), so the noise amplitude falls as 1/sqrt(Ω) and Ω → ∞ gives the
+    deterministic ODE.  Integrated by Euler–Maruyama with steps of at most
+    ``max_step``; each cell draws its own independent normals from ``rng``.
+
+    Non-negativity: the propensities are evaluated at ``max(x, 0)``,
+    ``max(y, 0)`` (rates stay >= 0, the square root real), and after every
+    step a negative concentration is reflected at zero (``x ← |x|``), a
+    reflecting boundary rather than a clamp, which would pile probability up
+    on exactly zero.  Production is positive at x = 0 (Δξ/(1 + σy²) and Δγ),
+    so the drift points inward there and reflections only happen at small Ω.
+
+    ``max_step`` = 0.002: Euler–Maruyama is first order in the drift; without
+    noise, from the zero state over 20 time units, steps of 0.01 err by 9.9 in
+    x (of a range of 76, mostly as phase on the fast rise), 0.005 by 5.7, 0.002
+    by 2.5, 0.001 by 1.3; at ``volume`` = 100 the noise moves x by far more.
+    """
+
+    volume: float = 100.0
+    max_step: float | None = 0.002
+    stochastic: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        try:
+            volume = float(self.volume)
+        except (TypeError, ValueError):
+            volume = math.nan
+        if not (math.isfinite(volume) and volume > 0):
+            raise ValueError(f"volume={self.volume!r}: expected a finite number > 0")
+        if self.max_step is None or not self.max_step > 0:
+            raise ValueError(f"max_step={self.max_step!r}: expected a number > 0")
+
+    def advance(self, state: np.ndarray, dt: float, steps: int,
+                rng: np.random.Generator | None = None) -> np.ndarray:
+        """Euler–Maruyama over ``dt`` in ``max(steps, ceil(dt/max_step))`` equal steps.
+
+        ``rng`` (a ``numpy.random.Generator``) is required; the simulator passes
+        its own seeded one.  Returns a new, non-negative ``(n_cells, 2)`` array.
+        """
+        if rng is None:
+            raise ValueError(
+                f"{type(self).__name__}.advance needs rng=<numpy.random.Generator>: it is a "
+                "stochastic program (the simulator passes its own seeded generator)")
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng={rng!r}: expected a numpy.random.Generator")
+        state = np.array(state, dtype=float)  # a copy: the caller's array is untouched
+        if state.size == 0:
+            return state
+        steps = self.substeps(dt, max(int(steps), 1))
+        h = dt / steps
+        noise_scale = math.sqrt(h / self.volume)
+        for _ in range(steps):
+            prod, deg = self.propensities(state)
+            kick = rng.standard_normal(state.shape)
+            state += h * (prod - deg) + noise_scale * np.sqrt(prod + deg) * kick
+            np.abs(state, out=state)  # reflect at zero
+        return state
+
 
 #: Programs a scene can name.
-PROGRAMS: dict[str, type[Program]] = {"oscillator": TwoComponentOscillator}
+PROGRAMS: dict[str, type[Program]] = {"oscillator": TwoComponentOscillator,
+                                      "stochastic_oscillator": StochasticTwoComponentOscillator}

@@ -12,6 +12,8 @@ called in the order of MODEL.md, and only when the scene uses that effect:
 5. conjugation  Bernoulli trials for all eligible cells at once; mates among
                 current contacts (conjugation)
 6. wash-out     non-conjugating cells at open boundaries leave (washout)
+   flow         cells' velocities relax toward the local fluid velocity of the
+                scene's steady Stokes flow (flow; applied just before physics)
 7. physics      the pymunk step (always)
 
 Cell state lives in :class:`~conjugation_env.sim.cells.CellTable` rows; the
@@ -42,14 +44,16 @@ __all__ = ["Simulator", "STAGES", "PlacementError"]
 
 #: Stage names, in iteration order (keys of :attr:`Simulator.timings`).
 STAGES = ("springs", "program", "division", "elongation", "conjugation", "washout",
-          "physics")
+          "flow", "physics")
 #: Which scene effect turns each optional stage on.
 STAGE_EFFECT = {"springs": "conjugation", "program": "program", "division": "division",
-                "elongation": "growth", "conjugation": "conjugation", "washout": "washout"}
+                "elongation": "growth", "conjugation": "conjugation", "washout": "washout",
+                "flow": "flow"}
 #: The method that runs each stage.
 _STAGE_METHOD = {"springs": "_update_springs", "program": "_run_program",
                  "division": "_divide", "elongation": "_elongate",
-                 "conjugation": "_conjugate", "washout": "_wash_out", "physics": "_physics"}
+                 "conjugation": "_conjugate", "washout": "_wash_out", "flow": "_apply_flow",
+                 "physics": "_physics"}
 #: Gap left between the two daughters at division (fraction of ``width``).
 DIVISION_GAP = 0.05
 
@@ -109,6 +113,16 @@ class Simulator:
         #: Cumulative number of conjugation events (new transconjugants).
         self.conjugations = 0
         self._boundaries = self._open_boundaries()
+        #: The scene's steady Stokes flow for unit strength (None without ``flow``).
+        self.flow_field = None
+        self.flow_strength = 0.0
+        if "flow" in self.effects:
+            from .flow import FlowField
+
+            self.flow_field = FlowField.for_scene(scene, self.params.flow_grid)
+            self.set_flow_strength(self.params.flow_strength)
+        #: What the last :meth:`mix` did (relaxation steps, overlap left).
+        self.last_mix: dict[str, float] | None = None
         if _populate:
             self._populate()
 
@@ -120,7 +134,7 @@ class Simulator:
 
         1. springs (conjugation)   2. program (program)   3. division (division)
         4. elongation (growth)     5. conjugation (conjugation)
-        6. wash-out (washout)      7. physics (always)
+        6. wash-out (washout)      flow drag (flow)       7. physics (always)
         """
         t = time.perf_counter
         timings = self.timings
@@ -354,6 +368,83 @@ class Simulator:
                 else:
                     ranged.append((coord, "gt", edge, b.lo, b.hi))
         return low, high, tuple(ranged)
+
+    # --- flow -------------------------------------------------------------------
+    def set_flow_strength(self, strength: float) -> None:
+        """Set the mean inlet speed (lattice units per minute); takes effect at once.
+
+        Refused (``ValueError``) if negative, not finite, or so strong that a
+        cell carried by the fastest fluid would move more than one cell radius
+        (``width``) in one physics substep, and so could jump a wall: raise
+        ``substeps`` or lower the strength.
+        """
+        if self.flow_field is None:
+            raise ValueError("this scene has no flow effect")
+        if isinstance(strength, bool) or not isinstance(strength, (int, float)) or not (
+                math.isfinite(strength) and strength >= 0):
+            raise ValueError(f"flow strength={strength!r}: expected a finite number >= 0 "
+                             "(lattice units per minute)")
+        p = self.params
+        per_time_unit = float(strength) / (p.iterations_per_minute * p.pymunk_steps)
+        jump = self.flow_field.max_speed * per_time_unit * p.pymunk_steps / p.substeps
+        if jump > p.width:
+            limit = p.width * p.substeps / (self.flow_field.max_speed * p.pymunk_steps) * (
+                p.iterations_per_minute * p.pymunk_steps)
+            raise ValueError(
+                f"flow strength={strength:g} moves cells {jump:.3g} lattice units per physics "
+                f"substep, more than a cell radius (width={p.width:g}); the limit with "
+                f"substeps={p.substeps} is {limit:.4g} lattice units per minute")
+        self.flow_strength = float(strength)
+        self._flow_scale = per_time_unit
+
+    def _apply_flow(self) -> None:
+        """Relax every cell's velocity toward the local fluid velocity (bulk)."""
+        if self.cells.n == 0 or self.flow_strength == 0.0:
+            return
+        world, p = self.world, self.params
+        fluid = self.flow_field.velocity(world.positions()) * self._flow_scale
+        v = world.velocities()
+        keep = math.exp(-p.flow_drag * p.pymunk_steps)
+        world.set_velocities(fluid + (v - fluid) * keep)
+
+    # --- mixing event -------------------------------------------------------------
+    def mix(self, tolerance: float = 0.1, max_relax_steps: int = 400) -> dict[str, float]:
+        """Shuffle the living population, as a pipetted and re-plated culture.
+
+        Every cell takes the pose (centre and angle) of another, by a random
+        permutation; active pili are broken (their transfer has already
+        happened); then the overlaps this creates are relaxed by physics steps
+        with all cells stopped after each, until the deepest overlap is at most
+        ``tolerance`` cell widths (2*width) or ``max_relax_steps`` steps were
+        taken.  Simulated time does not advance; counts, roles, plasmids and
+        programs are unchanged.  Returns (and keeps in :attr:`last_mix`) the
+        number of relaxation steps and the overlap left.
+        """
+        if not (0 < tolerance) or max_relax_steps < 0:
+            raise ValueError("mix: expected tolerance > 0 and max_relax_steps >= 0")
+        n, world, p = self.cells.n, self.world, self.params
+        if len(self._springs):
+            self._remove_springs(np.arange(len(self._springs)))
+        report = {"cells": float(n), "relax_steps": 0.0, "overlap_max": 0.0}
+        if n:
+            order = self.rng.permutation(n)
+            world.set_poses(world.positions()[order].copy(), world.angles()[order].copy())
+            still = np.zeros((n, 2))
+            dt = p.pymunk_steps / p.substeps
+            for k in range(max_relax_steps + 1):
+                _, _, depth = world.contacts() if k else (None, None, np.array([np.inf]))
+                deepest = float(depth.max()) / (2 * p.width) if len(depth) else 0.0
+                if k and deepest <= tolerance:
+                    break
+                if k == max_relax_steps:
+                    break
+                world.space.step(dt)
+                world.set_velocities(still)
+                world.invalidate()
+            report.update(relax_steps=float(k), overlap_max=deepest)
+            world.set_poses(world.positions().copy(), world.angles().copy())
+        self.last_mix = report
+        return report
 
     # ======================================================================
     # Population

@@ -73,6 +73,7 @@ class World:
                           alay[AF.DISTANCE_2][0])
         self._pos_layout = batch.get_body_layout(BF.POSITION)
         self._state: np.ndarray | None = None
+        self._static_rec: dict[batch.BodyFields, np.ndarray] = {}
         self._order_checked = True
         self._sorted: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -216,16 +217,46 @@ class World:
         c = self._col[BF.ANGULAR_VELOCITY]
         return self.state()[:, c]
 
+    def _write(self, fields: batch.BodyFields, values: np.ndarray) -> None:
+        """Write ``values`` (rows in order, columns in ``fields``' packing order) to
+        every cell body at once.  pymunk lists dynamic bodies first, then the
+        static body, whose record is written back unchanged."""
+        n = len(self.bodies)
+        if fields not in self._static_rec:  # the static body never moves: read it once
+            layout = batch.get_body_layout(fields)
+            got = batch.Buffer()
+            batch.get_space_bodies(self.space, fields, got)
+            rec = np.frombuffer(got.float_buf(), dtype=np.float64).reshape(
+                -1, layout.float_stride)
+            if len(rec) != n + 1:
+                raise RuntimeError(f"expected {n} cell bodies and the static body, "
+                                   f"pymunk lists {len(rec)}")
+            self._static_rec[fields] = rec[n].copy()
+        rec = np.empty((n + 1, len(self._static_rec[fields])))
+        rec[:n] = values
+        rec[n] = self._static_rec[fields]
+        buf = batch.Buffer()
+        buf.set_float_buf(rec.ravel())
+        batch.set_space_bodies(self.space, fields, buf)
+        self._state = None
+
     def set_positions(self, xy: np.ndarray) -> None:
         """Write all cell centres at once (rows in order)."""
-        n = len(self.bodies)
-        rec = np.empty((n + 1, 2))
-        rec[:n] = xy
-        rec[n] = self.space.static_body.position
-        buf = batch.Buffer()
-        buf.set_float_buf(np.ascontiguousarray(rec).ravel())
-        batch.set_space_bodies(self.space, BF.POSITION, buf)
-        self._state = None
+        self._write(BF.POSITION, xy)
+
+    def set_velocities(self, v: np.ndarray) -> None:
+        """Write all cell velocities at once (rows in order)."""
+        self._write(BF.VELOCITY, v)
+
+    def set_poses(self, xy: np.ndarray, angle: np.ndarray) -> None:
+        """Write all cell centres and angles at once, and stop every cell."""
+        fields = BF.POSITION | BF.ANGLE | BF.VELOCITY | BF.ANGULAR_VELOCITY
+        layout = batch.get_body_layout(fields)
+        rec = np.zeros((len(self.bodies), layout.float_stride))
+        p0, a0 = layout[BF.POSITION][0], layout[BF.ANGLE][0]
+        rec[:, p0:p0 + 2] = xy
+        rec[:, a0] = angle
+        self._write(fields, rec)
 
     def step(self) -> None:
         """Advance the physics one iteration (``substeps`` pymunk steps)."""

@@ -11,9 +11,14 @@ from .helpers import scene_mapping
 
 STAGE_METHODS = {"springs": "_update_springs", "program": "_run_program",
                  "division": "_divide", "elongation": "_elongate",
-                 "conjugation": "_conjugate", "washout": "_wash_out"}
+                 "conjugation": "_conjugate", "washout": "_wash_out", "flow": "_apply_flow"}
 EFFECT_OF = {"springs": "conjugation", "program": "program", "division": "division",
-             "elongation": "growth", "conjugation": "conjugation", "washout": "washout"}
+             "elongation": "growth", "conjugation": "conjugation", "washout": "washout",
+             "flow": "flow"}
+
+
+FLOW = {"inlets": [{"side": "left", "from": 50, "to": 250}],
+        "outlets": [{"side": "right", "from": 50, "to": 250}]}
 
 
 def _populated(effects, **kw):
@@ -24,6 +29,8 @@ def _populated(effects, **kw):
                      {"role": "recipient", "count": 10, "region": [100, 100, 200, 200],
                       "elongation": "random"}],
         parameters={"growth_speed": 3, "p_d": 1.0, "p_t1": 1.0, "p_t2": 1.0}, **kw)
+    if "flow" in effects:
+        data["flow"] = FLOW
     return Simulator(scene_from_mapping(data), seed=2)
 
 
