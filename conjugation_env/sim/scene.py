@@ -42,6 +42,8 @@ A scene file is TOML (``.toml``) or YAML (``.yaml``/``.yml``, read with
     ``inlets`` and ``outlets``: stretches of sides (as in ``domain.open``)
     where fluid enters (parabolic profile, mean speed ``flow_strength``) and
     leaves; needed by the ``flow`` effect.
+``mix_at``
+    Simulated minutes at which the population is mixed (``Simulator.mix``).
 ``outputs``
     ``metrics_interval`` (simulated minutes, default 1).
 ``variants``
@@ -71,6 +73,7 @@ __all__ = ["EFFECTS", "SceneError", "Wall", "Obstacle", "OpenBoundary", "FlowSpe
 EFFECTS = ("growth", "division", "conjugation", "program", "washout", "flow")
 SIDES = ("left", "right", "bottom", "top")
 _TOP_KEYS = {"name", "description", "minutes", "effects", "domain", "walls", "obstacles", "flow",
+             "mix_at",
              "populations", "parameters", "monitor", "program", "outputs", "variants"}
 
 
@@ -151,6 +154,7 @@ class Scene:
     program: str | None
     metrics_interval: float
     flow: FlowSpec | None = None
+    mix_at: tuple[float, ...] = ()
     source: Mapping[str, Any] = field(repr=False, compare=False, default_factory=dict)
 
     @property
@@ -345,6 +349,9 @@ def scene_from_mapping(data: Mapping[str, Any], name: str = "scene",
     if "flow" in effects and flow is None:
         raise _err(name, "effects", "'flow' needs a [flow] table with inlets and outlets")
 
+    mix_at = tuple(_number(name, f"mix_at[{i}]", m, nonneg=True)
+                   for i, m in enumerate(_list(name, "mix_at", data.get("mix_at", []))))
+
     out = _table(name, "outputs", data.get("outputs", {}), {"metrics_interval"})
     metrics_interval = _number(name, "outputs.metrics_interval",
                                out.get("metrics_interval", 1.0), positive=True)
@@ -353,7 +360,8 @@ def scene_from_mapping(data: Mapping[str, Any], name: str = "scene",
                  width=width, height=height, open_boundaries=tuple(opens), axis=axis,
                  walls=tuple(walls), obstacles=tuple(obstacles), populations=tuple(pops),
                  parameters=dict(params), monitor_region=monitor, program=program,
-                 metrics_interval=metrics_interval, flow=flow, source=data)
+                 metrics_interval=metrics_interval, flow=flow, mix_at=mix_at,
+                 source=data)
 
 
 def _stretches(scene: str, where: str, raw: Any, width: float, height: float

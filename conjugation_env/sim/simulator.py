@@ -121,8 +121,16 @@ class Simulator:
 
             self.flow_field = FlowField.for_scene(scene, self.params.flow_grid)
             self.set_flow_strength(self.params.flow_strength)
+        self._substeps_now = self.params.substeps
+        #: Physics substeps taken so far (more than iterations*substeps if the
+        #: flow forced extra ones).
+        self.substeps_taken = 0
         #: What the last :meth:`mix` did (relaxation steps, overlap left).
         self.last_mix: dict[str, float] | None = None
+        self._mix_schedule: list[int] = []
+        self._next_mix = -1
+        for minutes in scene.mix_at:
+            self.schedule_mix(minutes)
         if _populate:
             self._populate()
 
@@ -136,6 +144,10 @@ class Simulator:
         4. elongation (growth)     5. conjugation (conjugation)
         6. wash-out (washout)      flow drag (flow)       7. physics (always)
         """
+        if self.iteration == self._next_mix:  # a scheduled mixing event, between iterations
+            self.mix()
+            self._mix_schedule.pop(0)
+            self._next_mix = self._mix_schedule[0] if self._mix_schedule else -1
         t = time.perf_counter
         timings = self.timings
         t0 = t()
@@ -148,8 +160,10 @@ class Simulator:
         self.iteration += 1
 
     def _physics(self) -> None:
-        """Stage 7: the pymunk step."""
-        self.world.step()
+        """Stage 7: the pymunk step (split into more substeps if the flow asked)."""
+        self.world.step(self._substeps_now)
+        self.substeps_taken += self._substeps_now
+        self._substeps_now = self.params.substeps
 
     def run(self, iterations: int) -> None:
         """Step ``iterations`` times."""
@@ -373,10 +387,10 @@ class Simulator:
     def set_flow_strength(self, strength: float) -> None:
         """Set the mean inlet speed (lattice units per minute); takes effect at once.
 
-        Refused (``ValueError``) if negative, not finite, or so strong that a
-        cell carried by the fastest fluid would move more than one cell radius
-        (``width``) in one physics substep, and so could jump a wall: raise
-        ``substeps`` or lower the strength.
+        Any finite strength >= 0 is accepted: when the flow carries a cell
+        further than one cell radius (``width``) in a physics substep, far
+        enough to jump a wall, that iteration's physics is split into more
+        substeps automatically (see :attr:`substeps_taken`).
         """
         if self.flow_field is None:
             raise ValueError("this scene has no flow effect")
@@ -385,29 +399,42 @@ class Simulator:
             raise ValueError(f"flow strength={strength!r}: expected a finite number >= 0 "
                              "(lattice units per minute)")
         p = self.params
-        per_time_unit = float(strength) / (p.iterations_per_minute * p.pymunk_steps)
-        jump = self.flow_field.max_speed * per_time_unit * p.pymunk_steps / p.substeps
-        if jump > p.width:
-            limit = p.width * p.substeps / (self.flow_field.max_speed * p.pymunk_steps) * (
-                p.iterations_per_minute * p.pymunk_steps)
-            raise ValueError(
-                f"flow strength={strength:g} moves cells {jump:.3g} lattice units per physics "
-                f"substep, more than a cell radius (width={p.width:g}); the limit with "
-                f"substeps={p.substeps} is {limit:.4g} lattice units per minute")
         self.flow_strength = float(strength)
-        self._flow_scale = per_time_unit
+        self._flow_scale = float(strength) / (p.iterations_per_minute * p.pymunk_steps)
 
     def _apply_flow(self) -> None:
-        """Relax every cell's velocity toward the local fluid velocity (bulk)."""
+        """Relax every cell's velocity toward the local fluid velocity (bulk), and
+        substep this iteration's physics if a cell would move more than ``width``."""
         if self.cells.n == 0 or self.flow_strength == 0.0:
             return
         world, p = self.world, self.params
         fluid = self.flow_field.velocity(world.positions()) * self._flow_scale
         v = world.velocities()
         keep = math.exp(-p.flow_drag * p.pymunk_steps)
-        world.set_velocities(fluid + (v - fluid) * keep)
+        new = fluid + (v - fluid) * keep
+        world.set_velocities(new)
+        fastest = float(np.sqrt((new * new).sum(axis=1).max()))
+        need = math.ceil(fastest * p.pymunk_steps / p.width)
+        if need > self._substeps_now:
+            self._substeps_now = need
 
     # --- mixing event -------------------------------------------------------------
+    def schedule_mix(self, minutes: float) -> None:
+        """Mix (see :meth:`mix`) when simulated time reaches ``minutes``."""
+        if isinstance(minutes, bool) or not isinstance(minutes, (int, float)) or not (
+                math.isfinite(minutes) and minutes >= 0):
+            raise ValueError(f"mix time={minutes!r}: expected a number of minutes >= 0")
+        at = self.params.minutes_to_iterations(minutes)
+        if at < self.iteration:
+            raise ValueError(f"mix time={minutes:g} min is in the past (now {self.minutes:g})")
+        self._mix_schedule = sorted(set(self._mix_schedule) | {at})
+        self._next_mix = self._mix_schedule[0]
+
+    @property
+    def mix_schedule(self) -> tuple[int, ...]:
+        """Iterations at which scheduled mixes will happen."""
+        return tuple(self._mix_schedule)
+
     def mix(self, tolerance: float = 0.1, max_relax_steps: int = 400) -> dict[str, float]:
         """Shuffle the living population, as a pipetted and re-plated culture.
 

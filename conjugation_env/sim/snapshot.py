@@ -75,7 +75,9 @@ def snapshot_state(sim, extra: Mapping[str, Any] | None = None
         "program": program, "program_fields": (dataclasses.asdict(sim.program)
                                                if dataclasses.is_dataclass(sim.program)
                                                else None),
-        "timings": sim.timings, "extra": dict(extra or {}),
+        "timings": sim.timings, "flow_strength": sim.flow_strength,
+        "substeps_taken": sim.substeps_taken, "mix_schedule": list(sim.mix_schedule),
+        "extra": dict(extra or {}),
     }
     rebuild(sim, arrays)
     return meta, arrays
@@ -134,6 +136,11 @@ def load_snapshot(path: str | Path, program: Program | None = None):
         sim.conjugations = int(meta["conjugations"])
         sim.rng.bit_generator.state = meta["rng"]
         sim.timings.update(meta.get("timings", {}))
+        if sim.flow_field is not None:
+            sim.set_flow_strength(float(meta["flow_strength"]))
+        sim.substeps_taken = int(meta["substeps_taken"])
+        sim._mix_schedule = [int(k) for k in meta["mix_schedule"]]
+        sim._next_mix = sim._mix_schedule[0] if sim._mix_schedule else -1
         sim.cells.load_arrays(data, "cell_")
         sim.ledger.load_arrays(data, "ledger_")
         rebuild(sim, data)

@@ -258,9 +258,10 @@ class World:
         rec[:, a0] = angle
         self._write(fields, rec)
 
-    def step(self) -> None:
-        """Advance the physics one iteration (``substeps`` pymunk steps)."""
-        sub = self.params.substeps
+    def step(self, substeps: int | None = None) -> None:
+        """Advance the physics one iteration in ``substeps`` equal pymunk steps
+        (default: the parameter ``substeps``)."""
+        sub = self.params.substeps if substeps is None else substeps
         dt = self.params.pymunk_steps / sub
         for _ in range(sub):
             self.space.step(dt)
