@@ -48,10 +48,15 @@ def main() -> None:
 @click.option("--snapshot-every", type=click.FloatRange(min=0, min_open=True), default=None,
               help="Also write snapshot.npz every this many simulated minutes.")
 @click.option("--resume", is_flag=True, help="Continue from OUT/snapshot.npz.")
+@click.option("--mix-at", "mix_at", multiple=True, type=click.FloatRange(min=0),
+              metavar="MIN", help="Mix (shuffle) the population at this simulated minute "
+              "(repeatable; adds to the scene's own mix_at; with --resume the snapshot's "
+              "schedule applies).")
 @click.option("--progress/--no-progress", default=True, show_default=True,
               help="Show a progress bar.")
 def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ...],
-        out: Path | None, snapshot_every: float | None, resume: bool, progress: bool) -> None:
+        out: Path | None, snapshot_every: float | None, resume: bool,
+        mix_at: tuple[float, ...], progress: bool) -> None:
     """Run SCENE (a shipped scene name, NAME:VARIANT, or a scene file)."""
     from tqdm import tqdm
 
@@ -85,7 +90,9 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
     else:
         try:
             sim = Simulator(sc, params, seed=seed)
-        except PlacementError as e:
+            for minutes in mix_at:
+                sim.schedule_mix(minutes)
+        except (PlacementError, ValueError) as e:
             raise click.ClickException(str(e)) from None
     recorder = MetricsRecorder(sim)
     recorder.rows = rows

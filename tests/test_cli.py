@@ -85,3 +85,14 @@ def test_resume_refuses_another_runs_snapshot(tmp_path):
     res = CliRunner().invoke(main, ["run", "plain", "--minutes", "20", "--seed", "9",
                                     "--resume", "--out", str(out), "--no-progress"])
     assert res.exit_code != 0 and "another run" in res.output
+
+
+def test_mix_at_schedules_a_mix(tmp_path):
+    out = tmp_path / "m"
+    res = run_cli("run", "mixing:1x2", "--minutes", "30", "--mix-at", "10", "--mix-at", "20",
+                  "--out", str(out), "--no-progress")
+    assert res.exit_code == 0, res.output
+    assert json.loads((out / "summary.json").read_text())["mixes"] == 2
+    res = CliRunner().invoke(main, ["run", "mixing:1x2", "--minutes", "5", "--mix-at", "-1",
+                                    "--out", str(out)])
+    assert res.exit_code != 0

@@ -127,6 +127,8 @@ class Simulator:
         self.substeps_taken = 0
         #: What the last :meth:`mix` did (relaxation steps, overlap left).
         self.last_mix: dict[str, float] | None = None
+        #: Mixing events so far.
+        self.mixes = 0
         self._mix_schedule: list[int] = []
         self._next_mix = -1
         for minutes in scene.mix_at:
@@ -471,6 +473,7 @@ class Simulator:
             report.update(relax_steps=float(k), overlap_max=deepest)
             world.set_poses(world.positions().copy(), world.angles().copy())
         self.last_mix = report
+        self.mixes += 1
         return report
 
     # ======================================================================
@@ -667,4 +670,5 @@ class Simulator:
         """A short summary (for logs and the CLI)."""
         return {"iteration": self.iteration, "minutes": round(self.minutes, 3),
                 **self.counts(), "Y": self.Y, "conjugations": self.conjugations,
+                "mixes": self.mixes,
                 **{f"ledger_{k}": v for k, v in self.ledger.counts().items()}}

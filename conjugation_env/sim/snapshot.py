@@ -77,6 +77,7 @@ def snapshot_state(sim, extra: Mapping[str, Any] | None = None
                                                else None),
         "timings": sim.timings, "flow_strength": sim.flow_strength,
         "substeps_taken": sim.substeps_taken, "mix_schedule": list(sim.mix_schedule),
+        "mixes": sim.mixes,
         "extra": dict(extra or {}),
     }
     rebuild(sim, arrays)
@@ -139,6 +140,7 @@ def load_snapshot(path: str | Path, program: Program | None = None):
         if sim.flow_field is not None:
             sim.set_flow_strength(float(meta["flow_strength"]))
         sim.substeps_taken = int(meta["substeps_taken"])
+        sim.mixes = int(meta["mixes"])
         sim._mix_schedule = [int(k) for k in meta["mix_schedule"]]
         sim._next_mix = sim._mix_schedule[0] if sim._mix_schedule else -1
         sim.cells.load_arrays(data, "cell_")
