@@ -306,14 +306,11 @@ class MovieWriter:
 
             return iio.imopen(tmp, "w", extension=".gif", plugin="pillow")
         try:
-            import imageio.v2 as iio2
-            import imageio_ffmpeg  # noqa: F401
+            import imageio_ffmpeg
         except ImportError as exc:
             raise ImportError("MP4 movies need imageio-ffmpeg (pip install imageio-ffmpeg); "
                               "GIF needs only imageio and Pillow") from exc
-        return iio2.get_writer(tmp, format="FFMPEG", mode="I", fps=self.fps,
-                               codec="libx264", pixelformat="yuv420p", macro_block_size=2,
-                               output_params=["-f", "mp4"])
+        return _FfmpegWriter(imageio_ffmpeg, tmp, self.fps)
 
     def add_frame(self, sim: Simulator) -> np.ndarray:
         """Render ``sim`` now and append the frame; returns it (``(H, W, 3)`` uint8)."""
@@ -335,7 +332,7 @@ class MovieWriter:
             self._writer.write(frame, is_batch=False, duration=round(1000.0 / self.fps),
                                loop=self.loop)
         else:
-            self._writer.append_data(frame)
+            self._writer.append(frame)
         self.frames += 1
         return frame
 
@@ -383,6 +380,29 @@ def _figure(width: float, height: float, inches: float = 7.0):
 
     aspect = height / width
     return plt, plt.figure(figsize=(inches, max(1.5, inches * aspect) + 0.5))
+
+
+class _FfmpegWriter:
+    """Frames streamed to an H.264 MP4 through imageio-ffmpeg (the temporary file
+    has no .mp4 suffix, so the container is named explicitly)."""
+
+    def __init__(self, imageio_ffmpeg, path: str, fps: float) -> None:
+        self._module, self._path, self._fps = imageio_ffmpeg, path, fps
+        self._gen = None
+
+    def append(self, frame: np.ndarray) -> None:
+        if self._gen is None:
+            h, w = frame.shape[:2]
+            self._gen = self._module.write_frames(
+                self._path, (w, h), fps=self._fps, codec="libx264", pix_fmt_out="yuv420p",
+                macro_block_size=2, output_params=["-f", "mp4"])
+            self._gen.send(None)
+        self._gen.send(np.ascontiguousarray(frame))
+
+    def close(self) -> None:
+        if self._gen is not None:
+            self._gen.close()
+            self._gen = None
 
 
 def save_colony_png(sim: Simulator, path: str | Path, title: str | None = None, *,

@@ -38,7 +38,7 @@ from .programs import PROGRAMS, Program
 from .scene import SceneError, scene_from_mapping
 
 __all__ = ["SnapshotError", "FORMAT", "FORMAT_VERSION", "snapshot_state", "save_snapshot",
-           "load_snapshot", "rebuild"]
+           "load_snapshot", "restore_state", "rebuild"]
 
 FORMAT = "conjugation_env.snapshot"
 FORMAT_VERSION = 1
@@ -100,8 +100,6 @@ def load_snapshot(path: str | Path, program: Program | None = None):
     Raises :class:`SnapshotError` for a missing, truncated, corrupt or
     incompatible file.
     """
-    from .simulator import Simulator
-
     path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as npz:
@@ -116,10 +114,21 @@ def load_snapshot(path: str | Path, program: Program | None = None):
         meta = json.loads(bytes(data.pop("meta")).decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as e:
         raise SnapshotError(f"snapshot {path}: corrupt metadata ({e})") from None
-    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-        raise SnapshotError(f"snapshot {path}: not a conjugation_env snapshot")
+    sim = restore_state(meta, data, program, label=f"snapshot {path}")
+    return sim, meta.get("extra", {})
+
+
+def restore_state(meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
+                  program: Program | None = None, label: str = "state"):
+    """A simulator continuing from ``(meta, arrays)`` as made by :func:`snapshot_state`
+    (in memory, e.g. for cheap environment resets).  Raises :class:`SnapshotError`
+    if they are incompatible or inconsistent."""
+    from .simulator import Simulator
+
+    if not isinstance(meta, Mapping) or meta.get("format") != FORMAT:
+        raise SnapshotError(f"{label}: not a conjugation_env snapshot")
     if meta.get("format_version") != FORMAT_VERSION:
-        raise SnapshotError(f"snapshot {path}: format version {meta.get('format_version')!r}"
+        raise SnapshotError(f"{label}: format version {meta.get('format_version')!r}"
                             f", this version reads {FORMAT_VERSION}")
     try:
         scene = scene_from_mapping(meta["scene"], name=meta["scene_name"])
@@ -129,8 +138,7 @@ def load_snapshot(path: str | Path, program: Program | None = None):
             cls = PROGRAMS[meta["program"]]
             program = cls(**meta["program_fields"]) if meta.get("program_fields") else cls()
         if "program" in scene.effects and program is None:
-            raise SnapshotError(f"snapshot {path}: its program is not registered; pass "
-                                "program=")
+            raise SnapshotError(f"{label}: its program is not registered; pass program=")
         sim = Simulator(scene, params, seed=int(meta["seed"]), program=program,
                         _populate=False)
         sim.iteration = int(meta["iteration"])
@@ -143,17 +151,17 @@ def load_snapshot(path: str | Path, program: Program | None = None):
         sim.mixes = int(meta["mixes"])
         sim._mix_schedule = [int(k) for k in meta["mix_schedule"]]
         sim._next_mix = sim._mix_schedule[0] if sim._mix_schedule else -1
-        sim.cells.load_arrays(data, "cell_")
-        sim.ledger.load_arrays(data, "ledger_")
-        rebuild(sim, data)
+        sim.cells.load_arrays(arrays, "cell_")
+        sim.ledger.load_arrays(arrays, "ledger_")
+        rebuild(sim, arrays)
         sim.check_invariants()
     except SnapshotError:
         raise
     except (KeyError, TypeError, ValueError, IndexError, AssertionError, SceneError,
             ParameterError) as e:
-        raise SnapshotError(f"snapshot {path}: inconsistent content ({type(e).__name__}: "
+        raise SnapshotError(f"{label}: inconsistent content ({type(e).__name__}: "
                             f"{e})") from None
-    return sim, meta.get("extra", {})
+    return sim
 
 
 def rebuild(sim, arrays: Mapping[str, np.ndarray]) -> None:
