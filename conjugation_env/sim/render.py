@@ -247,7 +247,7 @@ class MovieWriter:
 
     Every frame has the same size (``width_px`` x ``height_px``, fixed at the
     start from ``sim``'s domain or the first frame's), is drawn with
-    :func:`render_rgb` and kept as uint8.  The GIF colour (GFP) scale is fixed
+    :func:`render_rgb` and kept as uint8.  The GFP colour scale is fixed
     for the whole movie: ``gfp_scale``, else the program's ``display_scale``,
     else the largest level in the first frame that has any.  Frames are passed
     to the encoder as they come (imageio): an MP4 (``imageio-ffmpeg``) streams
@@ -267,9 +267,13 @@ class MovieWriter:
         self.format = self.path.suffix.lower()
         if self.format not in self.FORMATS:
             raise ValueError(f"path={str(path)!r}: expected a {' or '.join(self.FORMATS)} file")
-        if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= 120):
+        try:
+            rate = float(fps)
+        except (TypeError, ValueError):
+            rate = math.nan
+        if isinstance(fps, bool) or not (math.isfinite(rate) and 0 < rate <= 120):
             raise ValueError(f"fps={fps!r}: expected a number in (0, 120]")
-        self.fps = float(fps)
+        self.fps = rate
         self.flow_arrows = flow_arrows
         self.gfp_scale = gfp_scale
         self.label = label

@@ -202,7 +202,7 @@ class Simulator:
             return
         state = self.cells.program
         state[carriers] = self.program.advance(state[carriers], self.params.program_dt,
-                                               self._program_substeps)
+                                               self._program_substeps, rng=self.rng)
 
     # --- 3. division ------------------------------------------------------------
     def _divide(self) -> None:

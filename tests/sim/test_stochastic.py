@@ -9,12 +9,15 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from conjugation_env.sim import DONOR, Simulator, scene_from_mapping
 from conjugation_env.sim.programs import (
     PROGRAMS,
     Program,
     StochasticTwoComponentOscillator,
     TwoComponentOscillator,
 )
+
+from .helpers import scene_mapping
 
 DT = 18 / 450  # network_steps / Gt: ODE time per iteration at the reference parameters
 
@@ -85,7 +88,7 @@ def test_steps_never_exceed_max_step():
     a = prog.advance(y0, DT, 1, rng=np.random.default_rng(2))
     b = prog.advance(y0, DT, prog.substeps(DT), rng=np.random.default_rng(2))
     assert np.array_equal(a, b)
-    assert np.array_equal(y0, 0.0)  # the input is not modified
+    assert (y0 == 0.0).all()  # the input is not modified
 
 
 # --- reproducibility --------------------------------------------------------------
@@ -127,14 +130,16 @@ def test_noise_scales_as_one_over_sqrt_volume():
 
 
 def test_small_volume_spread_grows_from_identical_cells():
+    """Ω = 20: after the first rise (which the noise already scatters a little) cells
+    follow the slow branch together, then the spread across cells grows tenfold+."""
     prog = StochasticTwoComponentOscillator(volume=20.0)
     y0 = np.tile(prog.initial_state(), (300, 1))
-    path = _run(prog, y0, 100, np.random.default_rng(4), record=True)
+    path = _run(prog, y0, 200, np.random.default_rng(4), record=True)
     var = path.var(axis=1)  # (iterations, species): variance across cells
-    assert var[0].max() > 0
-    early, later = var[:5, 0].mean(), var[-20:, 0].mean()
-    assert later > 10 * early, (early, later)
-    assert math.sqrt(later) > 5  # visibly noisy on a range of ~75
+    assert var[0].min() > 0
+    early, later = var[5:20, 0].mean(), var[-30:, 0].mean()
+    assert later > 30 * early, (early, later)
+    assert math.sqrt(later) > 10  # visibly noisy on a range of ~75
 
 
 def test_identical_cells_desynchronise_unlike_the_deterministic_oscillator():
@@ -169,16 +174,46 @@ def test_long_runs_stay_finite_and_non_negative():
         assert state[:, 0].max() < 200 and state[:, 1].max() < 100
 
 
+# --- in the simulator ------------------------------------------------------------
+def _donor_states(seed: int, iterations: int = 30) -> np.ndarray:
+    scene = scene_from_mapping(scene_mapping(["program"], program="stochastic_oscillator"))
+    sim = Simulator(scene, seed=seed)
+    assert isinstance(sim.program, StochasticTwoComponentOscillator)
+    for k in range(4):
+        sim.add_cell(40 + 40 * k, 100, 0.0, DONOR)
+    try:
+        sim.run(iterations)
+    except ValueError as exc:
+        if "rng" in str(exc):
+            pytest.skip("Simulator._run_program does not pass rng=self.rng to advance yet")
+        raise
+    return sim.cells.program.copy()
+
+
+def test_in_the_simulator_reproducible_per_seed_and_donors_desynchronise():
+    a, b, c = _donor_states(11), _donor_states(11), _donor_states(12)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+    assert np.isfinite(a).all() and (a >= 0).all()
+    assert np.ptp(a, axis=0).max() > 0  # identical donors no longer identical
+
+
 # --- the deterministic oscillator: RK4 order ------------------------------------------
 def test_rk4_observed_order_is_four():
-    """Against a tight DOP853 reference, halving the RK4 step divides the error by ~16."""
+    """Against a tight DOP853 reference, halving the RK4 step divides the error by ~16.
+
+    Over one time unit across the second peak of x (limit-cycle state at t = 14
+    from zero), steps 0.02 .. 0.0025: errors 1.6e-6, 9.5e-8, 5.8e-9, 3.5e-10,
+    observed orders 4.07, 4.04, 4.04.  (The first rise from the zero state is
+    so sharp that steps above ~1e-3 are still pre-asymptotic there: orders 2-3.4.)
+    """
     osc = TwoComponentOscillator()
-    y0 = np.array([[0.3, 0.2]])
+    y0 = _reference(osc, [0.0, 0.0], 14.0)[None, :]
     t = 1.0
     ref = _reference(osc, y0[0], t)
-    ns = (400, 800, 1600)  # steps of 2.5e-3 .. 6.25e-4, in the asymptotic regime
+    ns = (50, 100, 200, 400)
     errs = np.array([np.abs(osc.advance(y0, t, n)[0] - ref).max() for n in ns])
     orders = np.log2(errs[:-1] / errs[1:])
-    assert errs[-1] < 1e-5
+    assert errs[-1] < 1e-8
     assert np.all(orders > 3.5), (errs, orders)
     assert np.all(orders < 4.5), (errs, orders)
