@@ -3,8 +3,9 @@
 ``conjugation-env run SCENE`` runs a scene and writes, under ``--out``:
 ``metrics.csv`` (time series with ``#`` header lines), ``final.npz`` (a
 snapshot of the final state), ``colony.png`` (donors red, recipients yellow,
-transconjugants green), ``timeseries.png`` and ``summary.json`` (counts,
-ledger, wall time and the time spent per effect).  With ``--snapshot-every``
+transconjugants green), ``timeseries.png``, ``summary.json`` (counts,
+ledger, wall time and the time spent per effect) and, with ``--movie``,
+``movie.gif`` (or ``.mp4``).  With ``--snapshot-every``
 it also keeps ``snapshot.npz`` up to date, from which ``--resume`` continues.
 All files are written atomically.
 
@@ -14,6 +15,7 @@ params`` lists the parameters with defaults and units.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 import time
@@ -52,16 +54,27 @@ def main() -> None:
               metavar="MIN", help="Mix (shuffle) the population at this simulated minute "
               "(repeatable; adds to the scene's own mix_at; with --resume the snapshot's "
               "schedule applies).")
+@click.option("--movie", "movie", is_flag=True,
+              help="Also write movie.gif (or movie.mp4 with --movie-format mp4).")
+@click.option("--movie-every", type=click.FloatRange(min=0, min_open=True), default=5.0,
+              show_default=True, help="Simulated minutes between movie frames.")
+@click.option("--movie-width", type=click.IntRange(min=64, max=4096), default=480,
+              show_default=True, help="Movie frame width in pixels.")
+@click.option("--movie-format", type=click.Choice(["gif", "mp4"]), default="gif",
+              show_default=True, help="mp4 needs the imageio-ffmpeg package.")
+@click.option("--flow-arrows", is_flag=True, help="Draw the fluid velocity in pictures.")
 @click.option("--progress/--no-progress", default=True, show_default=True,
               help="Show a progress bar.")
 def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ...],
         out: Path | None, snapshot_every: float | None, resume: bool,
-        mix_at: tuple[float, ...], progress: bool) -> None:
+        mix_at: tuple[float, ...], movie: bool, movie_every: float, movie_width: int,
+        movie_format: str,
+        flow_arrows: bool, progress: bool) -> None:
     """Run SCENE (a shipped scene name, NAME:VARIANT, or a scene file)."""
     from tqdm import tqdm
 
     from .sim.metrics import MetricsRecorder
-    from .sim.render import save_colony_png, save_timeseries_png
+    from .sim.render import MovieWriter, save_colony_png, save_timeseries_png
     from .sim.simulator import PlacementError, Simulator
     from .sim.snapshot import load_snapshot
 
@@ -99,17 +112,27 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
     recorder.maybe_sample()
     target = params.minutes_to_iterations(total_minutes)
     snap_every = (params.minutes_to_iterations(snapshot_every) if snapshot_every else None)
+    frame_every = params.minutes_to_iterations(movie_every) or 1
     start = time.perf_counter()
     bar = tqdm(total=target, initial=min(sim.iteration, target), unit="it",
                disable=not progress, desc=sc.name, file=sys.stderr)
-    while sim.iteration < target:
-        sim.step()
-        recorder.maybe_sample()
-        bar.update(1)
-        if sim.iteration % 200 == 0:
-            bar.set_postfix(cells=sim.cells.n, Y=f"{sim.Y:.3f}", refresh=False)
-        if snap_every and sim.iteration % snap_every == 0 and sim.iteration < target:
-            sim.snapshot(snap_path, extra={"metrics": recorder.state()})
+    with contextlib.ExitStack() as stack:
+        film = None
+        if movie:
+            film = stack.enter_context(MovieWriter(out / f"movie.{movie_format}", sim,
+                                                   width_px=movie_width,
+                                                   flow_arrows=flow_arrows))
+            film.add_frame(sim)
+        while sim.iteration < target:
+            sim.step()
+            recorder.maybe_sample()
+            bar.update(1)
+            if sim.iteration % 200 == 0:
+                bar.set_postfix(cells=sim.cells.n, Y=f"{sim.Y:.3f}", refresh=False)
+            if film is not None and sim.iteration % frame_every == 0:
+                film.add_frame(sim)
+            if snap_every and sim.iteration % snap_every == 0 and sim.iteration < target:
+                sim.snapshot(snap_path, extra={"metrics": recorder.state()})
     bar.close()
     wall = time.perf_counter() - start
     if not recorder.rows or recorder.rows[-1]["iteration"] != sim.iteration:
@@ -118,7 +141,7 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
 
     recorder.to_csv(out / "metrics.csv")
     sim.snapshot(out / "final.npz", extra={"metrics": recorder.state()})
-    save_colony_png(sim, out / "colony.png")
+    save_colony_png(sim, out / "colony.png", flow_arrows=flow_arrows)
     save_timeseries_png(recorder.table(), out / "timeseries.png",
                         title=f"{sc.name}, seed {seed}")
     summary = {"scene": sc.name, "seed": seed, "minutes": sim.minutes,

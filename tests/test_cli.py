@@ -96,3 +96,14 @@ def test_mix_at_schedules_a_mix(tmp_path):
     res = CliRunner().invoke(main, ["run", "mixing:1x2", "--minutes", "5", "--mix-at", "-1",
                                     "--out", str(out)])
     assert res.exit_code != 0
+
+
+def test_movie_writes_a_gif(tmp_path):
+    import imageio.v3 as iio
+
+    out = tmp_path / "mv"
+    res = run_cli("run", "plain", "--minutes", "10", "--movie", "--movie-every", "5",
+                  "--movie-width", "160", "--out", str(out), "--no-progress")
+    assert res.exit_code == 0, res.output
+    frames = iio.imread(out / "movie.gif", index=None)
+    assert frames.shape[0] == 3 and frames.shape[2] == 160  # t = 0, 5, 10 min

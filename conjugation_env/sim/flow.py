@@ -269,15 +269,16 @@ class FlowField:
     def __init__(self, *, width: float, height: float, spacing: float, nx: int, ny: int,
                  u_faces: np.ndarray, v_faces: np.ndarray, pressure: np.ndarray,
                  active: np.ndarray, solid_cells: np.ndarray, u_pad: np.ndarray,
-                 v_pad: np.ndarray, fluid_map: np.ndarray, key: str = "",
+                 v_pad: np.ndarray, phi_map: np.ndarray, key: str = "",
                  solve_seconds: float = 0.0, source: str = "solved") -> None:
         """Wrap solved arrays (internal; use :meth:`solve` or :meth:`for_scene`).
 
         ``u_faces`` (nx+1, ny) and ``v_faces`` (nx, ny+1) are the MAC face
         velocities, ``pressure``/``active``/``solid_cells`` (nx, ny) per cell,
         ``u_pad`` (nx+1, ny+2) and ``v_pad`` (nx+2, ny+1) the interpolation
-        arrays with ghost rows/columns, ``fluid_map`` the bitmap (not solid)
-        used by :meth:`velocity`.
+        arrays with ghost rows/columns, ``phi_map`` (mx+1, my+1) the signed
+        distance to the solid at the corners of a fine raster of the window
+        (interpolated by :meth:`velocity` to zero the field in solid).
         """
         self.width, self.height, self.spacing = float(width), float(height), float(spacing)
         self.nx, self.ny = int(nx), int(ny)
@@ -295,11 +296,11 @@ class FlowField:
         self._solid = _readonly(np.asarray(solid_cells, dtype=bool))
         self._u_pad = _readonly(np.asarray(u_pad, dtype=float).ravel())
         self._v_pad = _readonly(np.asarray(v_pad, dtype=float).ravel())
-        fm = np.asarray(fluid_map, dtype=bool)
+        fm = np.asarray(phi_map, dtype=float)
         self._map = _readonly(fm.ravel())
         self._map_shape = fm.shape
-        self._map_sx = fm.shape[0] / self.width
-        self._map_sy = fm.shape[1] / self.height
+        self._map_sx = (fm.shape[0] - 1) / self.width
+        self._map_sy = (fm.shape[1] - 1) / self.height
         self._ihx, self._ihy = 1.0 / self.hx, 1.0 / self.hy
         act = self._active
         uc = 0.5 * (self.u_faces[:-1] + self.u_faces[1:]) * act
@@ -358,11 +359,19 @@ class FlowField:
         v0 = vp[k] + (vp[k + 1] - vp[k]) * gy
         v1 = vp[k + ny + 1] + (vp[k + ny + 2] - vp[k + ny + 1]) * gy
         out[:, 1] = v0 + (v1 - v0) * gx
-        # zero in solid (bitmap) and outside the window
+        # zero in solid (interpolated signed distance <= 0) and outside the window
         mx, my = self._map_shape
-        a = np.clip((x * self._map_sx).astype(np.intp), 0, mx - 1)
-        b = np.clip((y * self._map_sy).astype(np.intp), 0, my - 1)
-        keep = self._map[a * my + b] & (x >= 0) & (x <= self.width) & (y >= 0) & (
+        gx = x * self._map_sx
+        a = np.clip(np.floor(gx), 0, mx - 2).astype(np.intp)
+        gx -= a
+        gy = y * self._map_sy
+        b = np.clip(np.floor(gy), 0, my - 2).astype(np.intp)
+        gy -= b
+        k = a * my + b
+        pm = self._map
+        d0 = pm[k] + (pm[k + 1] - pm[k]) * gy
+        d1 = pm[k + my] + (pm[k + my + 1] - pm[k + my]) * gy
+        keep = (d0 + (d1 - d0) * gx > 0) & (x >= 0) & (x <= self.width) & (y >= 0) & (
             y <= self.height)
         out *= keep[:, None]
         if strength != 1.0:
@@ -443,7 +452,7 @@ class FlowField:
                 "solid_cells": self._solid,
                 "u_pad": self._u_pad.reshape(self.nx + 1, self.ny + 2),
                 "v_pad": self._v_pad.reshape(self.nx + 2, self.ny + 1),
-                "fluid_map": self._map.reshape(self._map_shape)}
+                "phi_map": self._map.reshape(self._map_shape)}
 
     def _save(self, path: Path) -> None:
         with atomic_path(path) as tmp, open(tmp, "wb") as fh:
@@ -461,7 +470,7 @@ class FlowField:
                 return cls(width=w, height=h, spacing=spacing, nx=nx, ny=ny,
                            u_faces=z["u_faces"], v_faces=z["v_faces"], pressure=z["pressure"],
                            active=z["active"], solid_cells=z["solid_cells"], u_pad=z["u_pad"],
-                           v_pad=z["v_pad"], fluid_map=z["fluid_map"], key=key,
+                           v_pad=z["v_pad"], phi_map=z["phi_map"], key=key,
                            solve_seconds=secs, source="disk")
         except (OSError, ValueError, KeyError, EOFError, TypeError):
             return None
@@ -647,8 +656,10 @@ class _Solver:
         V: list[np.ndarray] = []
         rhs = np.zeros(N)
         ghosts = {}
-        for fam, idx, known in (("u", iu, ub), ("v", iv, vb)):
-            ghosts[fam] = self._momentum(fam, idx, known, R, C, V, rhs)
+        near_u = act_pad_x[:-1] | act_pad_x[1:]  # u nodes touching an active cell
+        near_v = act_pad_y[:, :-1] | act_pad_y[:, 1:]
+        for fam, idx, known, near in (("u", iu, ub, near_u), ("v", iv, vb, near_v)):
+            ghosts[fam] = self._momentum(fam, idx, known, near, R, C, V, rhs)
         scale = hx * hy
         # pressure gradient (rows scaled by hx*hy like the viscous part)
         for fam, idx in (("u", iu), ("v", iv)):
@@ -693,10 +704,10 @@ class _Solver:
         p[active] = sol[nu + nv:]
         u_pad = self._pad("u", u, ghosts["u"], sol)
         v_pad = self._pad("v", v, ghosts["v"], sol)
-        fluid_map = self._fluid_map()
+        phi_map = self._phi_map()
         return cls(width=self.W, height=self.H, spacing=self.spacing, nx=nx, ny=ny, u_faces=u,
                    v_faces=v, pressure=p, active=active, solid_cells=~fluid_c, u_pad=u_pad,
-                   v_pad=v_pad, fluid_map=fluid_map, key=geometry_key(self.scene, self.spacing),
+                   v_pad=v_pad, phi_map=phi_map, key=geometry_key(self.scene, self.spacing),
                    solve_seconds=time.perf_counter() - t0)
 
     # ------------------------------------------------------------------
@@ -731,8 +742,9 @@ class _Solver:
         else:
             a_v[:, -1] = vals
 
-    def _momentum(self, fam: str, idx: np.ndarray, known: np.ndarray, R: list, C: list,
-                  V: list, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _momentum(self, fam: str, idx: np.ndarray, known: np.ndarray, near: np.ndarray,
+                  R: list, C: list, V: list, rhs: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Viscous rows ``-lap(u) * hx*hy`` of one velocity family (Shortley-Weller).
 
         Returns the ghost candidates for interpolation: (padded flat index,
@@ -793,8 +805,9 @@ class _Solver:
                     # node beyond a surface: no-slip at the surface
                     dc = d[cross]
                     theta[dc] = t[cross]
-                    # ghosts for solid neighbours (not for fluid ones across a thin wall)
-                    qs = S.phi(Q[dc]) <= 0
+                    # ghosts for solid or stagnant neighbours (not for a fluid node
+                    # on the other side of a thin wall: it holds that side's value)
+                    qs = (S.phi(Q[dc]) <= 0) | ~near[qi[dc], qj[dc]]
                     qs &= idx[qi[dc], qj[dc]] < 0
                     th = np.maximum(t[cross][qs], _THETA_GHOST)
                     gi, gj = self._pad_index(fam, qi[dc][qs], qj[dc][qs])
@@ -868,20 +881,26 @@ class _Solver:
             flat[m] = total[m] / count[m]
         return pad
 
-    def _fluid_map(self) -> np.ndarray:
-        """Bitmap of the window (True = not solid) at about a quarter of the spacing."""
-        res = min(self.hx, self.hy) / 4
+    def _phi_map(self) -> np.ndarray:
+        """Signed distance to the solid at the corners of a raster of the window.
+
+        Raster step: half the spacing, and at most half the thinnest body, so
+        that bilinear interpolation of the distance finds every body's surface
+        to well under a cell (exactly for straight walls).  Clipped to
+        +-1e6 (no solid: all fluid).
+        """
+        res = min(self.hx, self.hy) / 2
         if self.solid.thinnest < math.inf:
             res = min(res, self.solid.thinnest / 2)
         mx = max(1, math.ceil(self.W / res))
         my = max(1, math.ceil(self.H / res))
-        if mx * my > _MAX_MAP:
-            f = math.sqrt(mx * my / _MAX_MAP)
+        if (mx + 1) * (my + 1) > _MAX_MAP:
+            f = math.sqrt((mx + 1) * (my + 1) / _MAX_MAP)
             mx, my = max(1, int(mx / f)), max(1, int(my / f))
-        gx = (np.arange(mx) + 0.5) * (self.W / mx)
-        gy = (np.arange(my) + 0.5) * (self.H / my)
+        gx = np.linspace(0.0, self.W, mx + 1)
+        gy = np.linspace(0.0, self.H, my + 1)
         pts = np.stack(np.meshgrid(gx, gy, indexing="ij"), axis=-1).reshape(-1, 2)
-        return (self.solid.phi(pts) > 0).reshape(mx, my)
+        return np.clip(self.solid.phi(pts), -1e6, 1e6).reshape(mx + 1, my + 1)
 
 
 def _name(b: OpenBoundary) -> str:

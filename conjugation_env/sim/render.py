@@ -1,8 +1,9 @@
 """Pictures and movies of a colony, and plots of its time series (matplotlib, Agg).
 
 Colours follow the paper: donors red, recipients yellow, transconjugants
-green; walls grey; pili as thin blue lines.  In a scene with an intracellular
-program, the fill of a cell shows program species 0 as green intensity (the
+green; walls grey; pili as thin blue lines; in multi-strain scenes without
+conjugation, cells take their strain colour (``STRAIN_COLOURS``).  In a scene
+with an intracellular program, the fill of a cell shows program species 0 as green intensity (the
 paper's GFP reporter) and the role colour becomes the outline; plasmid-free
 cells are dark grey.  The GFP intensity is relative to a fixed scale so that
 frames of a movie are comparable: an explicit ``gfp_scale``, else the
@@ -37,6 +38,9 @@ __all__ = ["ROLE_COLOURS", "BACKGROUND", "capsule_polygons", "resolve_gfp_scale"
            "save_timeseries_png"]
 
 ROLE_COLOURS = ("#c0392b", "#f1c40f", "#27ae60")  # donor, recipient, transconjugant
+#: Strain colours, for multi-strain scenes without conjugation (the paper's Fig. 4:
+#: purple, yellow, blue, ...).
+STRAIN_COLOURS = ("#8e44ad", "#f1c40f", "#3498db", "#e67e22", "#1abc9c", "#e84393")
 BACKGROUND = "#101418"
 WALL_COLOUR = "#9aa0a6"
 PILUS_COLOUR = "#3498db"
@@ -142,9 +146,16 @@ def draw_colony(sim: Simulator, ax, flow_arrows: bool = False,
 
     scene, p, cells = sim.scene, sim.params, sim.cells
     ax.set_facecolor(BACKGROUND)
-    for w in scene.walls:
-        ax.plot([w.a[0], w.b[0]], [w.a[1], w.b[1]], color=WALL_COLOUR,
-                lw=max(1.0, w.radius), solid_capstyle="round")
+    if scene.walls:  # walls as the rounded segments the physics sees, in data units
+        a = np.array([w.a for w in scene.walls], dtype=float)
+        b = np.array([w.b for w in scene.walls], dtype=float)
+        d = b - a
+        for radius in sorted({w.radius for w in scene.walls}):
+            sel = np.array([w.radius == radius for w in scene.walls])
+            walls = capsule_polygons(0.5 * (a + b)[sel], np.arctan2(d[sel, 1], d[sel, 0]),
+                                     0.5 * np.hypot(d[sel, 0], d[sel, 1]), radius)
+            ax.add_collection(PolyCollection(walls, facecolors=WALL_COLOUR,
+                                             edgecolors="none"))
     for o in scene.obstacles:
         ax.add_patch(Circle(o.center, o.radius, color=WALL_COLOUR))
     if cells.n:
@@ -152,6 +163,8 @@ def draw_colony(sim: Simulator, ax, flow_arrows: bool = False,
         half = 0.5 * (p.length + cells.elongation) - p.width
         polys = capsule_polygons(xy, sim.world.angles(), half.astype(float), p.width)
         colours = np.array(ROLE_COLOURS)[cells.role]
+        if "conjugation" not in sim.effects and len(scene.strains) > 1:
+            colours = np.array(STRAIN_COLOURS)[cells.strain % len(STRAIN_COLOURS)]
         if sim.program is not None and cells.n_species:  # species 0 as GFP, role as outline
             ax.add_collection(PolyCollection(polys, facecolors=_faces(sim, gfp_scale),
                                              edgecolors=colours, linewidths=0.8))
