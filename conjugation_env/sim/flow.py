@@ -336,10 +336,10 @@ class FlowField:
         nx, ny = self.nx, self.ny
         # u: nodes at (i hx, (j - 1/2) hy) in the padded array, i in [0, nx], j in [0, ny + 1]
         fx = x * self._ihx
-        i = np.clip(np.floor(fx), 0, nx - 1).astype(np.intp)
+        i = np.clip(np.floor(fx).astype(np.intp), 0, nx - 1)
         fx -= i
         fy = y * self._ihy + 0.5
-        j = np.clip(np.floor(fy), 0, ny).astype(np.intp)
+        j = np.clip(np.floor(fy).astype(np.intp), 0, ny)
         fy -= j
         k = i * (ny + 2) + j
         up = self._u_pad
@@ -349,10 +349,10 @@ class FlowField:
         out[:, 0] = u0 + (u1 - u0) * fx
         # v: nodes at ((i - 1/2) hx, j hy), i in [0, nx + 1], j in [0, ny]
         gx = x * self._ihx + 0.5
-        i = np.clip(np.floor(gx), 0, nx).astype(np.intp)
+        i = np.clip(np.floor(gx).astype(np.intp), 0, nx)
         gx -= i
         gy = y * self._ihy
-        j = np.clip(np.floor(gy), 0, ny - 1).astype(np.intp)
+        j = np.clip(np.floor(gy).astype(np.intp), 0, ny - 1)
         gy -= j
         k = i * (ny + 1) + j
         vp = self._v_pad
@@ -362,10 +362,10 @@ class FlowField:
         # zero in solid (interpolated signed distance <= 0) and outside the window
         mx, my = self._map_shape
         gx = x * self._map_sx
-        a = np.clip(np.floor(gx), 0, mx - 2).astype(np.intp)
+        a = np.clip(np.floor(gx).astype(np.intp), 0, mx - 2)
         gx -= a
         gy = y * self._map_sy
-        b = np.clip(np.floor(gy), 0, my - 2).astype(np.intp)
+        b = np.clip(np.floor(gy).astype(np.intp), 0, my - 2)
         gy -= b
         k = a * my + b
         pm = self._map
@@ -373,7 +373,7 @@ class FlowField:
         d1 = pm[k + my] + (pm[k + my + 1] - pm[k + my]) * gy
         keep = (d0 + (d1 - d0) * gx > 0) & (x >= 0) & (x <= self.width) & (y >= 0) & (
             y <= self.height)
-        out *= keep[:, None]
+        out[~keep] = 0.0
         if strength != 1.0:
             out *= strength
         return out.reshape(shape)

@@ -187,7 +187,7 @@ def rebuild(sim, arrays: Mapping[str, np.ndarray]) -> None:
     size = max(64, sim.ledger.n)
     sim.row_of_id = np.full(size, -1, dtype=np.int64)
     sim.row_of_id[ids] = np.arange(n)
-    sim.spring_cells = np.asarray(arrays["spring_cells"], dtype=np.int64).reshape(-1, 2)
+    sim.spring_cells = np.array(arrays["spring_cells"], dtype=np.int64).reshape(-1, 2)
     sim.spring_remaining = np.asarray(arrays["spring_remaining"], dtype=np.int64).copy()
     sim._springs = []
     for a, b in sim.spring_cells:
