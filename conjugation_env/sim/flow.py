@@ -702,8 +702,8 @@ class _Solver:
         v[open_v] = sol[nu:nu + nv]
         p = np.full((nx, ny), np.nan)
         p[active] = sol[nu + nv:]
-        u_pad = self._pad("u", u, ghosts["u"], sol)
-        v_pad = self._pad("v", v, ghosts["v"], sol)
+        u_pad = self._pad("u", self._extend("u", u, iu, near_u), ghosts["u"], sol)
+        v_pad = self._pad("v", self._extend("v", v, iv, near_v), ghosts["v"], sol)
         phi_map = self._phi_map()
         return cls(width=self.W, height=self.H, spacing=self.spacing, nx=nx, ny=ny, u_faces=u,
                    v_faces=v, pressure=p, active=active, solid_cells=~fluid_c, u_pad=u_pad,
@@ -805,15 +805,19 @@ class _Solver:
                     # node beyond a surface: no-slip at the surface
                     dc = d[cross]
                     theta[dc] = t[cross]
-                    # ghosts for solid or stagnant neighbours (not for a fluid node
-                    # on the other side of a thin wall: it holds that side's value)
-                    qs = (S.phi(Q[dc]) <= 0) | ~near[qi[dc], qj[dc]]
-                    qs &= idx[qi[dc], qj[dc]] < 0
-                    th = np.maximum(t[cross][qs], _THETA_GHOST)
-                    gi, gj = self._pad_index(fam, qi[dc][qs], qj[dc][qs])
+                    # interpolation ghost for a stagnant fluid node across a wall: the
+                    # linear extension of this side's field through the surface (solid
+                    # and closed nodes get theirs from _extend)
+                    q_i, q_j = qi[d], qj[d]
+                    lim_n = NX - 1 if fam == "u" else NY - 1
+                    qn = q_i if fam == "u" else q_j
+                    ok = (idx[q_i, q_j] < 0) & (qn > 0) & (qn < lim_n) & cross
+                    ok &= ~near[q_i, q_j] & (S.phi(Q[d]) > 0)
+                    th = np.maximum(np.where(cross, t, 1.0), _THETA_GHOST)
+                    gi, gj = self._pad_index(fam, q_i[ok], q_j[ok])
                     g_pad.append(self._pad_flat(fam, gi, gj))
-                    g_row.append(dc[qs])
-                    g_fac.append(-(1 - th) / th)
+                    g_row.append(d[ok])
+                    g_fac.append((-(1 - th) / th)[ok])
                     # regular neighbour: unknown or prescribed
                     dr = d[~cross]
                     qr = qidx[~cross]
@@ -861,6 +865,58 @@ class _Solver:
         ncol = self.ny + 2 if fam == "u" else self.ny + 1
         return i * ncol + j
 
+    def _extend(self, fam: str, vals: np.ndarray, idx: np.ndarray, near: np.ndarray
+                ) -> np.ndarray:
+        """Node values for interpolation: the solution, extended through the walls.
+
+        Near a no-slip surface the velocity is proportional to the distance to
+        it, ``u ~ g * phi``.  ``g = u / phi`` is taken at solved nodes at least
+        a quarter cell from the solid and spread (weighted 3x3 averages, three
+        layers) to the nodes that are not unknowns: solid nodes within two
+        cells of the surface (``u = g * phi < 0``: the linear extension) and
+        fluid nodes closed by the staircase next to the flow (``u = g * phi``
+        instead of 0).  Bilinear interpolation of these values vanishes close
+        to the true surface, also a curved one.  Side faces of the window keep
+        their exact boundary values.
+        """
+        NX, NY = idx.shape
+        h = min(self.hx, self.hy)
+        ii, jj = np.meshgrid(np.arange(NX), np.arange(NY), indexing="ij")
+        phi = np.minimum(self.solid.phi(self._pos(fam, ii, jj)), 1e6).reshape(NX, NY)
+        unk = idx >= 0
+        side = np.zeros((NX, NY), dtype=bool)
+        if fam == "u":
+            side[[0, -1]] = True
+        else:
+            side[:, [0, -1]] = True
+        target = ~unk & ~side & (((phi <= 0) & (phi > -2 * h)) | ((phi > 0) & near))
+        have = unk & (phi >= 0.25 * h)
+        g = np.where(have, vals / np.where(have, phi, 1.0), 0.0)
+        todo = target.copy()
+        for _ in range(3):
+            if not todo.any():
+                break
+            gp = np.pad(g * have, 1)
+            wp = np.pad(have.astype(float), 1)
+            num = np.zeros((NX, NY))
+            den = np.zeros((NX, NY))
+            for di in (-1, 0, 1):
+                for dj in (-1, 0, 1):
+                    if di == dj == 0:
+                        continue
+                    w = 1.0 if di == 0 or dj == 0 else 0.5
+                    sl = (slice(1 + di, 1 + di + NX), slice(1 + dj, 1 + dj + NY))
+                    num += w * gp[sl]
+                    den += w * wp[sl]
+            new = todo & (den > 0)
+            g[new] = num[new] / den[new]
+            have |= new
+            todo &= ~new
+        out = vals.copy()
+        done = target & ~todo
+        out[done] = g[done] * np.maximum(phi[done], -2 * h)
+        return out
+
     def _pad(self, fam: str, vals: np.ndarray, ghosts: tuple, sol: np.ndarray) -> np.ndarray:
         """The interpolation array of a family: node values plus averaged ghost values."""
         nx, ny = self.nx, self.ny
@@ -884,12 +940,12 @@ class _Solver:
     def _phi_map(self) -> np.ndarray:
         """Signed distance to the solid at the corners of a raster of the window.
 
-        Raster step: half the spacing, and at most half the thinnest body, so
+        Raster step: a quarter of the spacing, at most half the thinnest body, so
         that bilinear interpolation of the distance finds every body's surface
         to well under a cell (exactly for straight walls).  Clipped to
         +-1e6 (no solid: all fluid).
         """
-        res = min(self.hx, self.hy) / 2
+        res = min(self.hx, self.hy) / 4
         if self.solid.thinnest < math.inf:
             res = min(res, self.solid.thinnest / 2)
         mx = max(1, math.ceil(self.W / res))

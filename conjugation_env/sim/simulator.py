@@ -129,6 +129,11 @@ class Simulator:
         self.last_mix: dict[str, float] | None = None
         #: Mixing events so far.
         self.mixes = 0
+        #: Per-strain conjugation effort (>= 0; 1 = the model's probabilities) and
+        #: growth modulation (in [0, 1]: chance to grow at a growth tick).
+        self.strain_conjugation = np.ones(len(scene.strains))
+        self.strain_growth = np.ones(len(scene.strains))
+        self._strain_modulated = False
         self._mix_schedule: list[int] = []
         self._next_mix = -1
         for minutes in scene.mix_at:
@@ -268,6 +273,8 @@ class Simulator:
         free = (touching < p.max_overlap) & (deepest <= p.max_compression * 2 * p.width)
         full = cells.elongation >= math.ceil(p.length)
         grow = np.flatnonzero(free & ~full)
+        if self._strain_modulated and len(grow):  # growth modulation: grow with chance g
+            grow = grow[self.rng.random(len(grow)) < self.strain_growth[cells.strain[grow]]]
         if len(grow) == 0:
             return
         pole_b = self.rng.random(len(grow)) < 0.5
@@ -295,6 +302,8 @@ class Simulator:
             return
         role, partner = cells.role[eligible], cells.partner[eligible]
         prob = np.where(role == DONOR, p.p_d, np.where(partner == DONOR, p.p_t1, p.p_t2))
+        if self._strain_modulated:  # effort e: the chance of e independent trials
+            prob = 1.0 - (1.0 - prob) ** self.strain_conjugation[cells.strain[eligible]]
         success = eligible[self.rng.random(len(eligible)) < prob]
         if len(success) == 0:
             return
@@ -419,6 +428,35 @@ class Simulator:
         need = math.ceil(fastest * p.pymunk_steps / p.width)
         if need > self._substeps_now:
             self._substeps_now = need
+
+    # --- per-strain control ---------------------------------------------------------
+    def set_strain_modulation(self, strain: int, conjugation: float | None = None,
+                              growth: float | None = None) -> None:
+        """Scale one strain's conjugation and growth (e.g. an agent's control).
+
+        ``conjugation`` (effort, >= 0): an eligible cell of the strain succeeds
+        with probability ``1 - (1 - p)**effort`` instead of ``p`` (1 = the model,
+        0 = never; always a probability, nothing is clipped).  ``growth`` (in
+        [0, 1]): at a growth tick an unpressured cell of the strain grows with
+        this chance (1 = the model).  While every strain is at (1, 1) no extra
+        random numbers are drawn, so unmodulated runs are unchanged.
+        """
+        n = len(self.strain_growth)
+        if isinstance(strain, bool) or not isinstance(strain, (int, np.integer)) or not (
+                0 <= strain < n):
+            raise ValueError(f"strain={strain!r}: expected an integer in [0, {n - 1}]")
+        if conjugation is not None:
+            if isinstance(conjugation, bool) or not isinstance(conjugation, (int, float)) \
+                    or not (math.isfinite(conjugation) and conjugation >= 0):
+                raise ValueError(f"conjugation={conjugation!r}: expected a finite number >= 0")
+            self.strain_conjugation[strain] = float(conjugation)
+        if growth is not None:
+            if isinstance(growth, bool) or not isinstance(growth, (int, float)) or not (
+                    0.0 <= growth <= 1.0):
+                raise ValueError(f"growth={growth!r}: expected a number in [0, 1]")
+            self.strain_growth[strain] = float(growth)
+        self._strain_modulated = bool(np.any(self.strain_conjugation != 1.0)
+                                      or np.any(self.strain_growth != 1.0))
 
     # --- mixing event -------------------------------------------------------------
     def schedule_mix(self, minutes: float) -> None:

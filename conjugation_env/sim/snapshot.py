@@ -77,7 +77,8 @@ def snapshot_state(sim, extra: Mapping[str, Any] | None = None
                                                else None),
         "timings": sim.timings, "flow_strength": sim.flow_strength,
         "substeps_taken": sim.substeps_taken, "mix_schedule": list(sim.mix_schedule),
-        "mixes": sim.mixes,
+        "mixes": sim.mixes, "strain_conjugation": sim.strain_conjugation.tolist(),
+        "strain_growth": sim.strain_growth.tolist(),
         "extra": dict(extra or {}),
     }
     rebuild(sim, arrays)
@@ -149,6 +150,9 @@ def restore_state(meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
             sim.set_flow_strength(float(meta["flow_strength"]))
         sim.substeps_taken = int(meta["substeps_taken"])
         sim.mixes = int(meta["mixes"])
+        for k, (c, g) in enumerate(zip(meta["strain_conjugation"], meta["strain_growth"],
+                                       strict=True)):
+            sim.set_strain_modulation(k, conjugation=float(c), growth=float(g))
         sim._mix_schedule = [int(k) for k in meta["mix_schedule"]]
         sim._next_mix = sim._mix_schedule[0] if sim._mix_schedule else -1
         sim.cells.load_arrays(arrays, "cell_")

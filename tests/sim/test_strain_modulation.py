@@ -1,0 +1,54 @@
+"""Per-strain conjugation effort and growth modulation (for agents that control strains)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conjugation_env.sim import Simulator, load_scene
+
+
+def _run(modulate=None, seed=3, iterations=900):
+    sim = Simulator(load_scene("plain"), load_scene("plain").build_parameters({"c_time": 10}),
+                    seed=seed)
+    if modulate:
+        modulate(sim)
+    sim.run(iterations)
+    return sim
+
+
+def test_unit_modulation_changes_nothing():
+    a = _run()
+    b = _run(lambda s: s.set_strain_modulation(0, conjugation=1.0, growth=1.0))
+    assert np.array_equal(a.world.positions(), b.world.positions())
+
+
+def test_zero_effort_stops_a_strains_transfers():
+    sim = _run(lambda s: s.set_strain_modulation(0, conjugation=0.0))  # strain 0 = donors
+    assert sim.conjugations == 0
+    more = _run(lambda s: s.set_strain_modulation(0, conjugation=20.0))
+    assert more.conjugations > _run().conjugations
+
+
+def test_growth_modulation_slows_a_strain():
+    sim = _run(lambda s: s.set_strain_modulation(1, growth=0.0))  # recipients never grow
+    strain = sim.cells.strain
+    assert np.count_nonzero(strain == 1) == 20 and np.all(sim.cells.elongation[strain == 1] == 0)
+    assert np.count_nonzero(strain == 0) > 20
+
+
+def test_modulation_is_refused_out_of_range_and_survives_snapshots(tmp_path):
+    sim = Simulator(load_scene("plain"), seed=0)
+    for bad in (dict(strain=2), dict(strain=0, conjugation=-1.0),
+                dict(strain=0, growth=1.5), dict(strain=0, conjugation=float("nan"))):
+        with pytest.raises(ValueError):
+            sim.set_strain_modulation(**bad)
+    sim.set_strain_modulation(1, conjugation=2.0, growth=0.5)
+    sim.run(100)
+    sim.snapshot(tmp_path / "s.npz")
+    back = Simulator.restore(tmp_path / "s.npz")
+    assert back.strain_conjugation.tolist() == [1.0, 2.0]
+    assert back.strain_growth.tolist() == [1.0, 0.5]
+    sim.run(200)
+    back.run(200)
+    assert np.array_equal(sim.world.positions(), back.world.positions())
