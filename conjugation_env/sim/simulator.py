@@ -133,6 +133,8 @@ class Simulator:
         #: growth modulation (in [0, 1]: chance to grow at a growth tick).
         self.strain_conjugation = np.ones(len(scene.strains))
         self.strain_growth = np.ones(len(scene.strains))
+        #: Conjugation events so far, by the strain of the cell that gave the plasmid.
+        self.conjugations_by_strain = np.zeros(len(scene.strains), dtype=np.int64)
         self._strain_modulated = False
         self._mix_schedule: list[int] = []
         self._next_mix = -1
@@ -343,6 +345,7 @@ class Simulator:
         if cells.n_species:
             cells.program[mate_row] = 0.0  # the plasmid is copied, not the state
         self.conjugations += 1
+        self.conjugations_by_strain[cells.strain[donor_row]] += 1
 
     # --- 6. wash-out ------------------------------------------------------------
     def _wash_out(self) -> None:

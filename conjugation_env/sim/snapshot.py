@@ -79,6 +79,7 @@ def snapshot_state(sim, extra: Mapping[str, Any] | None = None
         "substeps_taken": sim.substeps_taken, "mix_schedule": list(sim.mix_schedule),
         "mixes": sim.mixes, "strain_conjugation": sim.strain_conjugation.tolist(),
         "strain_growth": sim.strain_growth.tolist(),
+        "conjugations_by_strain": sim.conjugations_by_strain.tolist(),
         "extra": dict(extra or {}),
     }
     rebuild(sim, arrays)
@@ -150,6 +151,7 @@ def restore_state(meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
             sim.set_flow_strength(float(meta["flow_strength"]))
         sim.substeps_taken = int(meta["substeps_taken"])
         sim.mixes = int(meta["mixes"])
+        sim.conjugations_by_strain[:] = meta["conjugations_by_strain"]
         for k, (c, g) in enumerate(zip(meta["strain_conjugation"], meta["strain_growth"],
                                        strict=True)):
             sim.set_strain_modulation(k, conjugation=float(c), growth=float(g))

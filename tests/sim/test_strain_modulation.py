@@ -52,3 +52,10 @@ def test_modulation_is_refused_out_of_range_and_survives_snapshots(tmp_path):
     sim.run(200)
     back.run(200)
     assert np.array_equal(sim.world.positions(), back.world.positions())
+
+
+def test_conjugations_are_counted_by_donor_strain():
+    sim = _run()
+    assert sim.conjugations > 0
+    assert sim.conjugations_by_strain.sum() == sim.conjugations
+    assert sim.conjugations_by_strain[1] <= sim.conjugations  # recipients donate only as T
