@@ -8,9 +8,9 @@ import pytest
 from conjugation_env.sim import Simulator, load_scene
 
 
-def _run(modulate=None, seed=3, iterations=900):
-    sim = Simulator(load_scene("plain"), load_scene("plain").build_parameters({"c_time": 10}),
-                    seed=seed)
+def _run(modulate=None, seed=3, iterations=900, **params):
+    scene = load_scene("plain")
+    sim = Simulator(scene, scene.build_parameters({"c_time": 10, **params}), seed=seed)
     if modulate:
         modulate(sim)
     sim.run(iterations)
@@ -24,10 +24,12 @@ def test_unit_modulation_changes_nothing():
 
 
 def test_zero_effort_stops_a_strains_transfers():
-    sim = _run(lambda s: s.set_strain_modulation(0, conjugation=0.0))  # strain 0 = donors
-    assert sim.conjugations == 0
-    more = _run(lambda s: s.set_strain_modulation(0, conjugation=20.0))
-    assert more.conjugations > _run().conjugations
+    base = _run(p_d=0.02)
+    assert base.conjugations > 5
+    none = _run(lambda s: s.set_strain_modulation(0, conjugation=0.0), p_d=0.02)  # donors
+    assert none.conjugations == 0
+    more = _run(lambda s: s.set_strain_modulation(0, conjugation=5.0), p_d=0.02)
+    assert more.conjugations > base.conjugations
 
 
 def test_growth_modulation_slows_a_strain():
@@ -55,7 +57,7 @@ def test_modulation_is_refused_out_of_range_and_survives_snapshots(tmp_path):
 
 
 def test_conjugations_are_counted_by_donor_strain():
-    sim = _run()
-    assert sim.conjugations > 0
+    sim = _run(p_d=0.02)
+    assert sim.conjugations > 5
     assert sim.conjugations_by_strain.sum() == sim.conjugations
     assert sim.conjugations_by_strain[1] <= sim.conjugations  # recipients donate only as T
