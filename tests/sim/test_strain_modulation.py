@@ -24,12 +24,14 @@ def test_unit_modulation_changes_nothing():
 
 
 def test_zero_effort_stops_a_strains_transfers():
-    base = _run(p_d=0.02)
+    only_donors = {"p_d": 0.02, "transconjugants_donate": False}
+    base = _run(**only_donors)
     assert base.conjugations > 5
-    none = _run(lambda s: s.set_strain_modulation(0, conjugation=0.0), p_d=0.02)  # donors
-    assert none.conjugations == 0
-    more = _run(lambda s: s.set_strain_modulation(0, conjugation=5.0), p_d=0.02)
-    assert more.conjugations > base.conjugations
+    none = _run(lambda s: s.set_strain_modulation(0, conjugation=0.0), **only_donors)
+    assert none.conjugations == 0  # strain 0 = the donors
+    rare = {"p_d": 0.002, "transconjugants_donate": False}
+    more = _run(lambda s: s.set_strain_modulation(0, conjugation=10.0), **rare)
+    assert more.conjugations > 2 * _run(**rare).conjugations
 
 
 def test_growth_modulation_slows_a_strain():
