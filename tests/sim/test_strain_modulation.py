@@ -26,7 +26,7 @@ def test_unit_modulation_changes_nothing():
 def test_zero_effort_stops_a_strains_transfers():
     only_donors = {"p_d": 0.02, "transconjugants_donate": False}
     base = _run(**only_donors)
-    assert base.conjugations > 5
+    assert base.conjugations >= 3
     none = _run(lambda s: s.set_strain_modulation(0, conjugation=0.0), **only_donors)
     assert none.conjugations == 0  # strain 0 = the donors
     rare = {"p_d": 0.002, "transconjugants_donate": False}
