@@ -29,25 +29,36 @@ Geometry (all lengths in lattice units):
 Discretisation: a MAC (marker-and-cell) staggered grid: pressure at cell
 centres, ``u`` on the vertical cell faces, ``v`` on the horizontal ones, so
 that the discrete divergence is exactly the net flux out of a cell.  A face
-is open when the segment between the centres of its two cells lies in fluid
-(a staircase for the *normal* velocity, whose error is second order because
-``u.n`` and its normal derivative vanish at a no-slip wall).  The viscous
-term uses a Shortley-Weller stencil: where a velocity node's neighbour lies
-across a solid surface, the no-slip value 0 is imposed at the surface's true
-position (found by bisection on the signed distance along the link), so that
-walls and round columns are resolved to a fraction of a cell instead of a
-staircase.  The saddle-point system ``[A G; D 0]`` (``G = -D^T``) is
-assembled with :mod:`scipy.sparse` and solved directly
+is open when both its cells' centres are fluid and the segment between them
+crosses no solid (so walls thinner than a cell stay tight); its velocity is
+then an unknown, otherwise it is zero (a staircase for the velocity normal
+to the face).  The viscous term uses a Shortley-Weller stencil: where a
+velocity node's neighbour lies across a solid surface, the no-slip value 0
+is imposed at the surface's true position (found by bisection on the signed
+distance along the link), so walls and round columns are placed to a small
+fraction of a cell.  Outlets: a ghost pressure 0 half a cell outside and
+mirrored velocities.  The saddle-point system ``[A G; D 0]`` (``G = -D^T``)
+is assembled with :mod:`scipy.sparse` and solved directly
 (:func:`scipy.sparse.linalg.spsolve`, SuperLU); several disconnected bodies,
-thin walls (thinner than a cell) and recirculating cavities need nothing
-special.
+thin walls and recirculating cavities need nothing special.
+
+Accuracy (measured, see ``tests/sim/test_flow.py``): for walls parallel to
+the grid the nodal solution of Poiseuille flow is exact (the stencil is
+exact for quadratics, wherever the wall falls in a cell) and
+:meth:`FlowField.velocity` converges at second order (max error 2.6e-2,
+6.5e-3, 1.6e-3 at spacings 5, 2.5, 1.25 across a channel 38 wide); around
+round columns the solution converges at order ~1-2 (the normal-velocity
+staircase), e.g. max error ~9% of the peak speed at spacing 2.5 in a gap
+only four cells wide, ~2% at 1.25.
 
 :meth:`FlowField.velocity` interpolates each staggered component bilinearly
-on its own grid.  Nodes inside solid next to the fluid carry a *ghost* value
-(the linear extension of the field through the no-slip surface), so that the
-interpolant vanishes at the surface rather than at the next node, and the
-result is set to zero inside solid (a precomputed bitmap at a quarter of
-the spacing) and outside the window.
+on its own grid.  Nodes next to the flow that are not unknowns (in solid,
+or closed by the staircase) carry values extended from the flow (``u ~ g *
+phi`` near a no-slip surface, ``phi`` the signed distance to it), so the
+interpolant vanishes at the surface rather than at the next node: exactly
+for straight walls, to ``O(h^2 / R)`` next to a column of radius ``R``.  The
+result is set to zero inside solid (the signed distance interpolated from a
+raster at a quarter of the spacing) and outside the window.
 
 Caching: :meth:`FlowField.for_scene` keeps solved fields in memory, keyed by
 a hash of the geometry and spacing, and, when the environment variable
@@ -106,7 +117,7 @@ class _Solid:
         walls, obs = scene.walls, scene.obstacles
         self.a = np.array([w.a for w in walls], dtype=float).reshape(-1, 2)
         self.ab = np.array([w.b for w in walls], dtype=float).reshape(-1, 2) - self.a
-        self.ab2 = np.maximum((self.ab * self.ab).sum(axis=1), 1e-300)
+        self.inv_ab2 = 1.0 / np.maximum((self.ab * self.ab).sum(axis=1), 1e-300)
         self.r = np.array([w.radius for w in walls], dtype=float)
         self.c = np.array([o.center for o in obs], dtype=float).reshape(-1, 2)
         self.rc = np.array([o.radius for o in obs], dtype=float)
@@ -121,18 +132,22 @@ class _Solid:
         out = np.full(len(pts), np.inf)
         if self.count == 0 or len(pts) == 0:
             return out
-        chunk = max(1, 2_000_000 // self.count)
+        chunk = max(1, 1_000_000 // self.count)
         for s in range(0, len(pts), chunk):
-            p = pts[s:s + chunk]
+            px = pts[s:s + chunk, 0:1]
+            py = pts[s:s + chunk, 1:2]
             best = out[s:s + chunk]
             if len(self.r):
-                d = p[:, None, :] - self.a[None]
-                t = np.clip((d * self.ab[None]).sum(axis=2) / self.ab2, 0.0, 1.0)
-                d -= t[:, :, None] * self.ab[None]
-                np.minimum(best, (np.sqrt((d * d).sum(axis=2)) - self.r).min(axis=1), out=best)
+                dx = px - self.a[:, 0]
+                dy = py - self.a[:, 1]
+                t = np.clip((dx * self.ab[:, 0] + dy * self.ab[:, 1]) * self.inv_ab2, 0.0, 1.0)
+                dx -= t * self.ab[:, 0]
+                dy -= t * self.ab[:, 1]
+                np.minimum(best, (np.sqrt(dx * dx + dy * dy) - self.r).min(axis=1), out=best)
             if len(self.rc):
-                d = p[:, None, :] - self.c[None]
-                np.minimum(best, (np.sqrt((d * d).sum(axis=2)) - self.rc).min(axis=1), out=best)
+                dx = px - self.c[:, 0]
+                dy = py - self.c[:, 1]
+                np.minimum(best, (np.sqrt(dx * dx + dy * dy) - self.rc).min(axis=1), out=best)
         return out
 
     def first_crossing(self, p: np.ndarray, q: np.ndarray, tmax: float = 1.0,
@@ -239,6 +254,15 @@ def _in_stretches(s: np.ndarray, stretches: Sequence[OpenBoundary]) -> np.ndarra
     return m
 
 
+def _index(f: np.ndarray, hi: int) -> np.ndarray:
+    """Cell index ``floor(f)`` clamped to ``[0, hi]`` (truncation equals floor once clamped
+    at 0; cheaper than ``np.clip``)."""
+    i = f.astype(np.intp)
+    np.maximum(i, 0, out=i)
+    np.minimum(i, hi, out=i)
+    return i
+
+
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.ascontiguousarray(a)
     a.setflags(write=False)
@@ -260,7 +284,10 @@ class FlowField:
     :attr:`v` (ny, nx) velocity at cell centres (0 outside the solved
     fluid); :attr:`solid` (ny, nx) cell centres in solid; :attr:`fluid`
     (ny, nx) cells where the flow was solved.  So
-    ``plt.streamplot(f.x, f.y, f.u, f.v)`` draws the streamlines.
+    ``plt.streamplot(f.x, f.y, f.u, f.v)`` draws the streamlines.  The raw
+    MAC arrays are indexed ``[i, j]`` (x first): :attr:`u_faces` (nx+1, ny)
+    at ``(i hx, (j + 1/2) hy)``, :attr:`v_faces` (nx, ny+1) at ``((i + 1/2)
+    hx, j hy)``, :attr:`pressure` (nx, ny) (NaN outside the fluid, mu = 1).
     """
 
     _memory: OrderedDict[str, FlowField] = OrderedDict()
@@ -336,10 +363,10 @@ class FlowField:
         nx, ny = self.nx, self.ny
         # u: nodes at (i hx, (j - 1/2) hy) in the padded array, i in [0, nx], j in [0, ny + 1]
         fx = x * self._ihx
-        i = np.clip(np.floor(fx).astype(np.intp), 0, nx - 1)
+        i = _index(fx, nx - 1)
         fx -= i
         fy = y * self._ihy + 0.5
-        j = np.clip(np.floor(fy).astype(np.intp), 0, ny)
+        j = _index(fy, ny)
         fy -= j
         k = i * (ny + 2) + j
         up = self._u_pad
@@ -349,10 +376,10 @@ class FlowField:
         out[:, 0] = u0 + (u1 - u0) * fx
         # v: nodes at ((i - 1/2) hx, j hy), i in [0, nx + 1], j in [0, ny]
         gx = x * self._ihx + 0.5
-        i = np.clip(np.floor(gx).astype(np.intp), 0, nx)
+        i = _index(gx, nx)
         gx -= i
         gy = y * self._ihy
-        j = np.clip(np.floor(gy).astype(np.intp), 0, ny - 1)
+        j = _index(gy, ny - 1)
         gy -= j
         k = i * (ny + 1) + j
         vp = self._v_pad
@@ -362,10 +389,10 @@ class FlowField:
         # zero in solid (interpolated signed distance <= 0) and outside the window
         mx, my = self._map_shape
         gx = x * self._map_sx
-        a = np.clip(np.floor(gx).astype(np.intp), 0, mx - 2)
+        a = _index(gx, mx - 2)
         gx -= a
         gy = y * self._map_sy
-        b = np.clip(np.floor(gy).astype(np.intp), 0, my - 2)
+        b = _index(gy, my - 2)
         gy -= b
         k = a * my + b
         pm = self._map
@@ -572,7 +599,6 @@ class _Solver:
 
         # side faces: inlets (prescribed profile), outlets (unknown), walls (0)
         inlet_flux_total = 0.0
-        inlet_fluid_length = 0.0
         for side in ("left", "right", "bottom", "top"):
             inl = [b for b in self.flow.inlets if b.side == side]
             out = [b for b in self.flow.outlets if b.side == side]
@@ -601,7 +627,6 @@ class _Solver:
                             f"{hi - lo:g}) spans only {n_res} grid cell(s), at least "
                             f"{_MIN_INLET_CELLS} needed; use a spacing <= {(hi - lo) / 5:.3g}")
                     vals[m] = 6.0 * (s[m] - lo) * (hi - s[m]) / (hi - lo) ** 2
-                    inlet_fluid_length += hi - lo
             vals *= reach * self.speed * _SIDE_DIR[side][1]
             inlet_flux_total += abs(vals).sum()
             self._set_side(side, ub, vb, vals)
@@ -747,8 +772,9 @@ class _Solver:
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Viscous rows ``-lap(u) * hx*hy`` of one velocity family (Shortley-Weller).
 
-        Returns the ghost candidates for interpolation: (padded flat index,
-        row of the fluid node, extrapolation factor) -- ghost = factor * u_P.
+        Returns the interpolation ghosts it determines (rows beyond the window's
+        sides, stagnant nodes across a wall) as (padded flat index, row of the
+        fluid node, factor): ghost = factor * u_P.
         """
         S = self.solid
         NX, NY = idx.shape
