@@ -122,6 +122,7 @@ class Simulator:
             self.flow_field = FlowField.for_scene(scene, self.params.flow_grid)
             self.set_flow_strength(self.params.flow_strength)
         self._substeps_now = self.params.substeps
+        self._fluid: np.ndarray | None = None  # fluid velocity at the cells, this iteration
         #: Physics substeps taken so far (more than iterations*substeps if the
         #: flow forced extra ones).
         self.substeps_taken = 0
@@ -169,9 +170,31 @@ class Simulator:
         self.iteration += 1
 
     def _physics(self) -> None:
-        """Stage 7: the pymunk step (split into more substeps if the flow asked)."""
-        self.world.step(self._substeps_now)
-        self.substeps_taken += self._substeps_now
+        """Stage 7: the pymunk step (split into more substeps if the flow asked).
+
+        With a flow, each substep of length h gets a force on every cell,
+        ``m*(v*(e - d) + u*(1 - e))/h`` (u the fluid velocity, v the cell's, d =
+        damping**h the damping pymunk applies, e = d*exp(-flow_drag*h)), so
+        that pymunk's velocity update gives ``u + (v - u)*e``: the surface
+        friction and the drag relax a cell toward the moving fluid, not toward
+        rest.  (Forces act after pymunk has moved the bodies with their
+        previous velocity, as its own damping does.)
+        """
+        sub, fluid, world = self._substeps_now, self._fluid, self.world
+        if fluid is None:
+            world.step(sub)
+        else:
+            p = self.params
+            h = p.pymunk_steps / sub
+            d = p.damping ** h
+            e = d * math.exp(-p.flow_drag * h)
+            mass = world.rod_mass(p.length + self.cells.elongation)[:, None]
+            push = mass * fluid * ((1.0 - e) / h)
+            for _ in range(sub):
+                world.set_forces(mass * world.velocities() * ((e - d) / h) + push)
+                world.step(1, dt=h)
+            self._fluid = None
+        self.substeps_taken += sub
         self._substeps_now = self.params.substeps
 
     def run(self, iterations: int) -> None:
@@ -417,17 +440,20 @@ class Simulator:
         self._flow_scale = float(strength) / (p.iterations_per_minute * p.pymunk_steps)
 
     def _apply_flow(self) -> None:
-        """Relax every cell's velocity toward the local fluid velocity (bulk), and
-        substep this iteration's physics if a cell would move more than ``width``."""
+        """Sample the fluid velocity at every cell (bulk) for this iteration's physics,
+        and ask for more substeps if a cell would move more than ``width`` in one.
+
+        The cells' velocity is then relaxed toward the fluid's in every physics
+        substep (see :meth:`_physics`): the surface friction (``damping``) acts
+        relative to the moving fluid, plus an extra drag ``flow_drag``.
+        """
         if self.cells.n == 0 or self.flow_strength == 0.0:
             return
         world, p = self.world, self.params
-        fluid = self.flow_field.velocity(world.positions()) * self._flow_scale
+        self._fluid = self.flow_field.velocity(world.positions()) * self._flow_scale
         v = world.velocities()
-        keep = math.exp(-p.flow_drag * p.pymunk_steps)
-        new = fluid + (v - fluid) * keep
-        world.set_velocities(new)
-        fastest = float(np.sqrt((new * new).sum(axis=1).max()))
+        fastest = math.sqrt(max(float((self._fluid * self._fluid).sum(axis=1).max()),
+                                float((v * v).sum(axis=1).max())))
         need = math.ceil(fastest * p.pymunk_steps / p.width)
         if need > self._substeps_now:
             self._substeps_now = need

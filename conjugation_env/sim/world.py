@@ -248,6 +248,10 @@ class World:
         """Write all cell velocities at once (rows in order)."""
         self._write(BF.VELOCITY, v)
 
+    def set_forces(self, f: np.ndarray) -> None:
+        """Set the force on every cell for the next step (pymunk clears it after)."""
+        self._write(BF.FORCE, f)
+
     def set_poses(self, xy: np.ndarray, angle: np.ndarray) -> None:
         """Write all cell centres and angles at once, and stop every cell."""
         fields = BF.POSITION | BF.ANGLE | BF.VELOCITY | BF.ANGULAR_VELOCITY
@@ -258,11 +262,12 @@ class World:
         rec[:, a0] = angle
         self._write(fields, rec)
 
-    def step(self, substeps: int | None = None) -> None:
-        """Advance the physics one iteration in ``substeps`` equal pymunk steps
-        (default: the parameter ``substeps``)."""
+    def step(self, substeps: int | None = None, dt: float | None = None) -> None:
+        """Advance the physics in ``substeps`` equal pymunk steps (default: the
+        parameter ``substeps``) of ``dt`` each (default: one iteration's worth,
+        ``pymunk_steps / substeps``)."""
         sub = self.params.substeps if substeps is None else substeps
-        dt = self.params.pymunk_steps / sub
+        dt = self.params.pymunk_steps / sub if dt is None else dt
         for _ in range(sub):
             self.space.step(dt)
         self._state = None
