@@ -156,6 +156,22 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
 
 
 @main.command()
+@click.option("--quick", is_flag=True, help="Fewer replicates (a few minutes).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("runs/validation"), show_default=True, help="Output folder.")
+@click.option("--seed-base", type=click.IntRange(min=0), default=1000, show_default=True,
+              help="First replicate seed.")
+def validate(quick: bool, out: Path, seed_base: int) -> None:
+    """Run the paper's validation experiments; print claim, figure, criterion, PASS/FAIL.
+
+    A FAIL is a result, not an error: the command exits 0 once the table is written.
+    """
+    from .validation import run_validation
+
+    run_validation(quick=quick, out=out, seed_base=seed_base, echo=click.echo)
+
+
+@main.command()
 def scenes() -> None:
     """List the shipped scenes, one line each."""
     for name, path in sorted(shipped_scenes().items()):
