@@ -10,6 +10,11 @@ id                                        what the agent does
 
 ``import conjugation_env`` registers them; see each module's docstring for the
 spaces, rewards and info, and :mod:`.observation` for the observation layout.
+
+The PettingZoo env ``strains_v0`` (one agent per strain: conjugation effort and
+growth, see :mod:`.strains`) is ``conjugation_env.strains_v0``; its class
+:class:`StrainsParallelEnv` is exported here too, imported on first access (it
+needs pettingzoo, the gymnasium envs do not).
 """
 
 from __future__ import annotations
@@ -24,7 +29,16 @@ from .mixing import MixingEnv
 from .registration import ENV_IDS, register_envs
 
 __all__ = ["ACTION_MODES", "ConjugationEnv", "MixingEnv", "FlowEnv", "ENV_IDS", "register_envs",
-           "decision_count", "make"]
+           "decision_count", "make", "StrainsParallelEnv"]
+
+
+def __getattr__(name: str) -> Any:
+    """``StrainsParallelEnv``, imported on first access (it needs pettingzoo)."""
+    if name == "StrainsParallelEnv":
+        from .strains import StrainsParallelEnv
+
+        return StrainsParallelEnv
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def make(env_id: str = "conjugation_env/Conjugation-v0", *,

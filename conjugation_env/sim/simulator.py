@@ -376,13 +376,12 @@ class Simulator:
         if self.cells.n == 0:
             return
         xy = self.world.positions()
-        low, high, ranged = self._boundaries
-        # whole open sides: one comparison per coordinate against (x_lo, y_lo, x_hi, y_hi)
-        out = ((xy < low) | (xy > high)).any(axis=1)
-        for coord, op, limit, lo, hi in ranged:  # open stretches of a side
-            c, along = xy[:, coord], xy[:, 1 - coord]
-            beyond = c < limit if op == "lt" else c > limit
-            out |= beyond & (along >= lo) & (along <= hi)
+        coord, sign, limit, along, lo, hi = self._boundaries
+        if len(coord) == 0:
+            return
+        # one column per open stretch: beyond its margin line, and within the stretch
+        a = xy[:, along]
+        out = ((xy[:, coord] * sign > limit) & (a >= lo) & (a <= hi)).any(axis=1)
         out &= ~self.cells.conjugating
         rows = np.flatnonzero(out)
         if len(rows) == 0:
@@ -397,28 +396,24 @@ class Simulator:
                 self.row_of_id[self.cells.id[row]] = row
         self._check_order()
 
-    def _open_boundaries(self):
-        """Wash-out thresholds: whole sides as per-coordinate limits, stretches apart."""
+    def _open_boundaries(self) -> tuple[np.ndarray, ...]:
+        """Wash-out tests as arrays, one entry per open stretch: the coordinate it
+        bounds (0 = x, 1 = y), a sign and limit (``coord*sign > limit`` is beyond
+        the margin line), the other coordinate and the stretch ``[lo, hi]``."""
         m, w, h = self.params.washout_margin, self.scene.width, self.scene.height
-        low = np.array([-np.inf, -np.inf])
-        high = np.array([np.inf, np.inf])
-        ranged = []
+        rows = []
         for b in self.scene.open_boundaries:
             coord = 0 if b.side in ("left", "right") else 1
-            extent = h if coord == 0 else w
-            whole = b.lo <= 0 and b.hi >= extent
+            lo, hi = b.lo, b.hi
+            if lo <= 0 and hi >= (h if coord == 0 else w):  # a whole side: no range test
+                lo, hi = -np.inf, np.inf
             if b.side in ("left", "bottom"):
-                if whole:
-                    low[coord] = m
-                else:
-                    ranged.append((coord, "lt", m, b.lo, b.hi))
+                rows.append((coord, -1.0, -m, 1 - coord, lo, hi))
             else:
-                edge = (w if coord == 0 else h) - m
-                if whole:
-                    high[coord] = edge
-                else:
-                    ranged.append((coord, "gt", edge, b.lo, b.hi))
-        return low, high, tuple(ranged)
+                rows.append((coord, 1.0, (w if coord == 0 else h) - m, 1 - coord, lo, hi))
+        cols = list(zip(*rows, strict=True)) if rows else [()] * 6
+        return (np.array(cols[0], dtype=np.intp), np.array(cols[1]), np.array(cols[2]),
+                np.array(cols[3], dtype=np.intp), np.array(cols[4]), np.array(cols[5]))
 
     # --- flow -------------------------------------------------------------------
     def set_flow_strength(self, strength: float) -> None:
