@@ -19,7 +19,9 @@ traps 600, so 25 decisions), every strain's agent chooses, for its own cells,
 * a **growth modulation** g in [0, 1]: at a growth tick an unpressured cell
   grows with chance g (1 = the model);
 
-and both are held for the whole interval.
+and both are held for the whole interval.  Nothing else is controlled: in a
+flow scene the main-channel flow stays at the scene's ``flow_strength`` (traps:
+40 lattice units per minute; override with ``parameters={"flow_strength": ...}``).
 
 **Plasmid burden.**  Effort costs growth to the cells that carry the plasmid:
 a carrier grows with chance ``g * (1 - burden * e / max_effort)`` (plasmid-free
@@ -121,6 +123,11 @@ helper adds the missing end (fixed upstream in SuperSuit PR #265).
     vec = ss.pettingzoo_env_to_vec_env_v1(env)        # one env slot per agent
     vec = ss.concat_vec_envs_v1(vec, 4, num_cpus=0, base_class="stable_baselines3")
     model = PPO("MlpPolicy", vec).learn(100_000)      # one policy for every strain
+
+Do not pass ``seed=`` to PPO: it calls the vector env's ``seed()``, which
+SuperSuit's lacks; seed with ``stable_baselines3.common.utils.set_random_seed``
+and one ``env.reset(seed=...)`` before wrapping (later resets continue that
+generator).
 
 ## Starting state, seeding and the reset cache
 As :class:`~conjugation_env.envs.conjugation.ConjugationEnv`, which this env
