@@ -122,6 +122,11 @@ class Simulator:
             self.flow_field = FlowField.for_scene(scene, self.params.flow_grid)
             self.set_flow_strength(self.params.flow_strength)
         self._substeps_now = self.params.substeps
+        #: Substeps needed while a pilus exists: Chipmunk applies a spring's force
+        #: explicitly, stable only while stiffness < m_red*(2/h)**2 (h the substep,
+        #: m_red the reduced mass of two birth-length cells); with a safety factor
+        #: of 2 on h, stiffer pili make the physics substep automatically.
+        self.pilus_substeps = self._pilus_substeps()
         self._fluid: np.ndarray | None = None  # fluid velocity at the cells, this iteration
         #: Physics substeps taken so far (more than iterations*substeps if the
         #: flow forced extra ones).
@@ -170,7 +175,8 @@ class Simulator:
         self.iteration += 1
 
     def _physics(self) -> None:
-        """Stage 7: the pymunk step (split into more substeps if the flow asked).
+        """Stage 7: the pymunk step (split into more substeps if the flow or a stiff
+        pilus asks: see :attr:`pilus_substeps`).
 
         With a flow, each substep of length h gets a force on every cell,
         ``m*(v*(e - d) + u*(1 - e))/h`` (u the fluid velocity, v the cell's, d =
@@ -181,6 +187,8 @@ class Simulator:
         previous velocity, as its own damping does.)
         """
         sub, fluid, world = self._substeps_now, self._fluid, self.world
+        if self._springs and self.pilus_substeps > sub:
+            sub = self.pilus_substeps
         if fluid is None:
             world.step(sub)
         else:
@@ -452,6 +460,14 @@ class Simulator:
         need = math.ceil(fastest * p.pymunk_steps / p.width)
         if need > self._substeps_now:
             self._substeps_now = need
+
+    def _pilus_substeps(self) -> int:
+        p = self.params
+        if "conjugation" not in self.effects or p.spring_stiffness == 0:
+            return p.substeps
+        m_red = 0.5 * p.bac_mass
+        h_max = 0.5 * 2.0 * math.sqrt(m_red / p.spring_stiffness)
+        return max(p.substeps, math.ceil(p.pymunk_steps / h_max - 1e-12))
 
     # --- per-strain control ---------------------------------------------------------
     def set_strain_modulation(self, strain: int, conjugation: float | None = None,
