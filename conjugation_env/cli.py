@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -31,6 +32,25 @@ from .sim.snapshot import SnapshotError
 __all__ = ["main"]
 
 
+class _Minutes(click.ParamType):
+    """A finite number of simulated minutes (> 0, or >= 0 with ``zero_ok``)."""
+
+    name = "minutes"
+
+    def __init__(self, zero_ok: bool = False) -> None:
+        self.zero_ok = zero_ok
+
+    def convert(self, value, param, ctx):
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"{value!r} is not a number of minutes", param, ctx)
+        if not math.isfinite(x) or x < 0 or (x == 0 and not self.zero_ok):
+            self.fail(f"{value!r}: expected a finite number {'>=' if self.zero_ok else '>'} 0",
+                      param, ctx)
+        return x
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="conjugation-env")
 def main() -> None:
@@ -39,7 +59,7 @@ def main() -> None:
 
 @main.command()
 @click.argument("scene")
-@click.option("--minutes", type=click.FloatRange(min=0, min_open=True), default=None,
+@click.option("--minutes", type=_Minutes(), default=None,
               help="Simulated minutes to run (default: the scene's duration).")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Random seed.")
@@ -47,16 +67,16 @@ def main() -> None:
               help="Override a parameter (repeatable), e.g. --set p_d=0.01.")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: runs/SCENE).")
-@click.option("--snapshot-every", type=click.FloatRange(min=0, min_open=True), default=None,
+@click.option("--snapshot-every", type=_Minutes(), default=None,
               help="Also write snapshot.npz every this many simulated minutes.")
 @click.option("--resume", is_flag=True, help="Continue from OUT/snapshot.npz.")
-@click.option("--mix-at", "mix_at", multiple=True, type=click.FloatRange(min=0),
+@click.option("--mix-at", "mix_at", multiple=True, type=_Minutes(zero_ok=True),
               metavar="MIN", help="Mix (shuffle) the population at this simulated minute "
               "(repeatable; adds to the scene's own mix_at; with --resume the snapshot's "
               "schedule applies).")
 @click.option("--movie", "movie", is_flag=True,
               help="Also write movie.gif (or movie.mp4 with --movie-format mp4).")
-@click.option("--movie-every", type=click.FloatRange(min=0, min_open=True), default=5.0,
+@click.option("--movie-every", type=_Minutes(), default=5.0,
               show_default=True, help="Simulated minutes between movie frames.")
 @click.option("--movie-width", type=click.IntRange(min=64, max=4096), default=480,
               show_default=True, help="Movie frame width in pixels.")
@@ -89,7 +109,7 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
     total_minutes = sc.minutes if minutes is None else minutes
     snap_path = out / "snapshot.npz"
 
-    rows: list[dict] = []
+    metrics_state: dict = {}
     if resume:
         try:
             sim, extra = load_snapshot(snap_path)
@@ -99,7 +119,7 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
             raise click.ClickException(
                 f"--resume: {snap_path} was written by another run (scene, seed or "
                 "parameters differ); run without --resume or use another --out")
-        rows = list(extra.get("metrics", []))
+        metrics_state = extra.get("metrics", {})
     else:
         try:
             sim = Simulator(sc, params, seed=seed)
@@ -108,7 +128,7 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
         except (PlacementError, ValueError) as e:
             raise click.ClickException(str(e)) from None
     recorder = MetricsRecorder(sim)
-    recorder.rows = rows
+    recorder.load_state(metrics_state)
     recorder.maybe_sample()
     target = params.minutes_to_iterations(total_minutes)
     snap_every = (params.minutes_to_iterations(snapshot_every) if snapshot_every else None)
@@ -136,8 +156,7 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
     bar.close()
     wall = time.perf_counter() - start
     if not recorder.rows or recorder.rows[-1]["iteration"] != sim.iteration:
-        from .sim.metrics import sample_metrics
-        recorder.rows.append(sample_metrics(sim))
+        recorder.sample()
 
     recorder.to_csv(out / "metrics.csv")
     sim.snapshot(out / "final.npz", extra={"metrics": recorder.state()})

@@ -17,9 +17,13 @@ Columns (one row per sample):
     Mean |cos θ| and ⟨cos 2θ⟩ of the angle θ between cell axes and the
     channel axis (1 = aligned; nematic 0 = random).
 ``velocity_gradient``
-    Least-squares slope of the axial speed |v·axis| against the distance
-    from the domain centre along the axis (1/min): positive when cells move
-    faster toward the open ends than at the centre.
+    Least-squares slope of the axial speed against the distance from the
+    domain centre along the axis (1/min): positive when cells move faster
+    toward the open ends than at the centre.  Speeds come from each cell's
+    displacement since the previous sample (cells alive at both): the bodies'
+    own velocities miss most of the motion, because growth pushes cells apart
+    through pymunk's positional correction, which is not a velocity.  0 at
+    the first sample.
 ``overlap_mean``, ``overlap_max``
     Penetration depth of touching pairs, as a fraction of the cell width
     2*width (mean over pairs, and the maximum).
@@ -48,11 +52,35 @@ from .params import rod_area
 if TYPE_CHECKING:
     from .simulator import Simulator
 
-__all__ = ["sample_metrics", "MetricsRecorder", "read_metrics_csv"]
+__all__ = ["sample_metrics", "velocity_gradient", "mixing_indices", "MetricsRecorder",
+           "read_metrics_csv"]
 
 
-def sample_metrics(sim: Simulator) -> dict[str, float]:
-    """All metrics of the current state (see the module docstring)."""
+def velocity_gradient(xy0: np.ndarray, xy1: np.ndarray, minutes: float,
+                      centre: tuple[float, float], axis_degrees: float = 0.0) -> float:
+    """Slope of the axial speed (|displacement . axis| / minutes) against the
+    distance from ``centre`` along the axis (1/min; > 0: faster toward the ends),
+    for the same cells at two times (rows matched); 0 for fewer than 2 cells."""
+    xy0, xy1 = np.asarray(xy0, dtype=float), np.asarray(xy1, dtype=float)
+    if len(xy0) < 2 or minutes <= 0:
+        return 0.0
+    a = math.radians(axis_degrees)
+    u = np.array([math.cos(a), math.sin(a)])
+    speed = np.abs((xy1 - xy0) @ u) / minutes
+    dist = np.abs((0.5 * (xy0 + xy1) - np.asarray(centre, dtype=float)) @ u)
+    if np.ptp(dist) == 0:
+        return 0.0
+    d0 = dist - dist.mean()
+    return float(d0 @ (speed - speed.mean()) / (d0 @ d0))
+
+
+def sample_metrics(sim: Simulator, previous: tuple[np.ndarray, np.ndarray, float] | None = None
+                   ) -> dict[str, float]:
+    """All metrics of the current state (see the module docstring).
+
+    ``previous``: ``(sorted cell ids, their centres, minutes)`` of an earlier
+    sample, from which ``velocity_gradient`` is measured (0 without it).
+    """
     p, cells, world, scene = sim.params, sim.cells, sim.world, sim.scene
     counts = sim.counts()
     row: dict[str, float] = {"minutes": sim.minutes, "iteration": sim.iteration,
@@ -67,7 +95,7 @@ def sample_metrics(sim: Simulator) -> dict[str, float]:
         row[f"strain_{name}"] = int(np.count_nonzero(strain == k))
     n = cells.n
     if n:
-        xy, ang, vel = world.positions(), world.angles(), world.velocities()
+        xy, ang = world.positions(), world.angles()
         x0, y0, x1, y1 = scene.monitor_region
         inside = (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
         lengths = p.length + cells.elongation[inside]
@@ -78,16 +106,17 @@ def sample_metrics(sim: Simulator) -> dict[str, float]:
         rel = ang - axis
         row["order_cos"] = float(np.mean(np.abs(np.cos(rel))))
         row["order_nematic"] = float(np.mean(np.cos(2 * rel)))
-        u = np.array([math.cos(axis), math.sin(axis)])
-        per_minute = p.pymunk_steps * p.iterations_per_minute
-        speed = np.abs(vel @ u) * per_minute
-        centre = np.array([scene.width / 2, scene.height / 2])
-        dist = np.abs((xy - centre) @ u)
-        if n >= 2 and np.ptp(dist) > 0:
-            d0 = dist - dist.mean()
-            row["velocity_gradient"] = float((d0 @ (speed - speed.mean())) / (d0 @ d0))
-        else:
-            row["velocity_gradient"] = 0.0
+        row["velocity_gradient"] = 0.0
+        if previous is not None:
+            ids0, xy0, minutes0 = previous
+            ids = cells.id
+            order = np.argsort(ids)
+            pos = np.searchsorted(ids0, ids[order])
+            pos = np.minimum(pos, max(len(ids0) - 1, 0))
+            both = (ids0[pos] == ids[order]) if len(ids0) else np.zeros(n, dtype=bool)
+            row["velocity_gradient"] = velocity_gradient(
+                xy0[pos[both]], xy[order[both]], sim.minutes - minutes0,
+                (scene.width / 2, scene.height / 2), scene.axis)
         ra, rb, depth = world.contacts()
         frac = np.sort(depth) / (2 * p.width)  # sorted: a sum independent of pair order
         row["overlap_mean"] = float(frac.mean()) if len(frac) else 0.0
@@ -153,6 +182,7 @@ class MetricsRecorder:
         self.interval = float(interval)
         self._per_sample = self.interval * sim.params.iterations_per_minute  # iterations
         self.rows: list[dict[str, float]] = []
+        self._previous: tuple[np.ndarray, np.ndarray, float] | None = None
 
     def _due(self, k: int) -> int:
         """First iteration at or after ``k`` intervals."""
@@ -163,7 +193,17 @@ class MetricsRecorder:
         it = self.sim.iteration
         k = math.floor(it / self._per_sample + 1e-9)
         if it == self._due(k) and (not self.rows or self.rows[-1]["iteration"] != it):
-            self.rows.append(sample_metrics(self.sim))
+            self.sample()
+
+    def sample(self) -> dict[str, float]:
+        """Sample now (and remember the centres for the next velocity gradient)."""
+        sim = self.sim
+        row = sample_metrics(sim, self._previous)
+        self.rows.append(row)
+        order = np.argsort(sim.cells.id)
+        xy = sim.world.positions()[order] if sim.cells.n else np.zeros((0, 2))
+        self._previous = (sim.cells.id[order].copy(), xy.copy(), sim.minutes)
+        return row
 
     def table(self) -> dict[str, np.ndarray]:
         """The samples as columns."""
@@ -194,8 +234,21 @@ class MetricsRecorder:
         return atomic_write_text(path, buf.getvalue())
 
     # snapshot support -------------------------------------------------------
-    def state(self) -> list[dict[str, float]]:
-        return [dict(r) for r in self.rows]
+    def state(self) -> dict[str, Any]:
+        """The samples so far and the last sample's centres (JSON-serialisable)."""
+        prev = None
+        if self._previous is not None:
+            ids, xy, minutes = self._previous
+            prev = {"ids": ids.tolist(), "xy": xy.tolist(), "minutes": minutes}
+        return {"rows": [dict(r) for r in self.rows], "previous": prev}
+
+    def load_state(self, state: Mapping[str, Any]) -> None:
+        """Continue from :meth:`state` output (e.g. a snapshot's extra data)."""
+        self.rows = [dict(r) for r in state.get("rows", [])]
+        prev = state.get("previous")
+        self._previous = None if prev is None else (
+            np.asarray(prev["ids"], dtype=np.int64),
+            np.asarray(prev["xy"], dtype=float).reshape(-1, 2), float(prev["minutes"]))
 
 
 def _fmt(v: Any) -> str:

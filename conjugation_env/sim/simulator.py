@@ -113,6 +113,7 @@ class Simulator:
         #: Cumulative number of conjugation events (new transconjugants).
         self.conjugations = 0
         self._boundaries = self._open_boundaries()
+        self._window = np.array([scene.width, scene.height])
         #: The scene's steady Stokes flow for unit strength (None without ``flow``).
         self.flow_field = None
         self.flow_strength = 0.0
@@ -380,7 +381,8 @@ class Simulator:
 
     # --- 6. wash-out ------------------------------------------------------------
     def _wash_out(self) -> None:
-        """Remove non-conjugating cells within ``washout_margin`` of an open boundary."""
+        """Remove non-conjugating cells within ``washout_margin`` of an open boundary,
+        and every cell already outside the window (breaking its pilus)."""
         if self.cells.n == 0:
             return
         xy = self.world.positions()
@@ -390,7 +392,18 @@ class Simulator:
         # one column per open stretch: beyond its margin line, and within the stretch
         a = xy[:, along]
         out = ((xy[:, coord] * sign > limit) & (a >= lo) & (a <= hi)).any(axis=1)
-        out &= ~self.cells.conjugating
+        out &= ~self.cells.conjugating  # a pilus holds a cell in the margin band...
+        # ...but a cell whose centre is outside the window has left the domain (e.g.
+        # dragged past an open end on its pilus): its pilus breaks (the transfer was
+        # done when it formed) and it is washed out too
+        gone = ((xy < 0.0) | (xy > self._window)).any(axis=1)
+        if gone.any():
+            held = gone & self.cells.conjugating
+            if held.any():
+                ids = self.cells.id[held]
+                broken = np.flatnonzero(np.isin(self.spring_cells, ids).any(axis=1))
+                self._remove_springs(broken)
+            out |= gone
         rows = np.flatnonzero(out)
         if len(rows) == 0:
             return

@@ -183,6 +183,9 @@ def rebuild(sim, arrays: Mapping[str, np.ndarray]) -> None:
     n = len(elong)
     if not (len(pos) == len(ang) == len(vel) == len(omega) == n == sim.cells.n):
         raise ValueError("body arrays and cell rows differ in length")
+    for name in ("body_position", "body_angle", "body_velocity", "body_angular_velocity"):
+        if not np.isfinite(np.asarray(arrays[name], dtype=float)).all():
+            raise ValueError(f"{name} holds NaN or infinite values")
     for k in range(n):
         world.add_cell(float(pos[k, 0]), float(pos[k, 1]), float(ang[k]),
                        float(p.length + elong[k]), (float(vel[k, 0]), float(vel[k, 1])),
@@ -195,6 +198,9 @@ def rebuild(sim, arrays: Mapping[str, np.ndarray]) -> None:
     sim.row_of_id[ids] = np.arange(n)
     sim.spring_cells = np.array(arrays["spring_cells"], dtype=np.int64).reshape(-1, 2)
     sim.spring_remaining = np.asarray(arrays["spring_remaining"], dtype=np.int64).copy()
+    if sim.spring_remaining.shape != (len(sim.spring_cells),) or (
+            sim.spring_remaining < 0).any():
+        raise ValueError("spring_remaining does not match the pili (one count >= 0 each)")
     sim._springs = []
     for a, b in sim.spring_cells:
         ra, rb = sim.row_of_id[a], sim.row_of_id[b]

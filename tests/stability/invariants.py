@@ -1,0 +1,84 @@
+"""One checker for the invariants every stability test asserts all along a run."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from conjugation_env.sim import Simulator
+from conjugation_env.sim.metrics import sample_metrics
+
+Rect = tuple[float, float, float, float]
+
+
+class InvariantChecker:
+    """Call :meth:`check` every k iterations; it asserts, and records the worst values.
+
+    * no NaN or inf in positions, velocities, angles, angular velocities, program state;
+    * every cell centre inside one of ``regions`` (rectangles x0, y0, x1, y1: the
+      fluid-filled part of the scene, so a centre there has not crossed a wall);
+      ``None``: inside the domain;
+    * with ``escape_grace``: a cell centre may be outside ``regions`` (a cell just
+      carried past an open boundary, washed out at the next iteration) but never
+      at two checks in a row;
+    * ``overlap_max`` (metrics, in cell widths 2*width) at most ``overlap_bound``;
+    * ``sim.check_invariants()`` (rows == ledger, pili only between living,
+      conjugating cells) and the ledger balance created == alive + divided + washed out.
+    """
+
+    def __init__(self, sim: Simulator, regions: Sequence[Rect] | None = None, *,
+                 overlap_bound: float = 0.6, escape_grace: bool = False) -> None:
+        self.sim = sim
+        self.regions = list(regions) if regions is not None else [
+            (0.0, 0.0, sim.scene.width, sim.scene.height)]
+        self.overlap_bound = overlap_bound
+        self.escape_grace = escape_grace
+        self.worst_overlap = 0.0
+        self.checks = 0
+        self._outside_before: set[int] = set()
+
+    def outside(self) -> np.ndarray:
+        """Rows whose centre lies in none of the regions."""
+        xy = self.sim.world.positions()
+        ok = np.zeros(len(xy), dtype=bool)
+        for x0, y0, x1, y1 in self.regions:
+            ok |= ((xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1))
+        return np.flatnonzero(~ok)
+
+    def check(self) -> None:
+        sim, w = self.sim, self.sim.world
+        self.checks += 1
+        where = f"iteration {sim.iteration}"
+        if sim.cells.n:
+            for name, arr in (("position", w.positions()), ("velocity", w.velocities()),
+                              ("angle", w.angles()),
+                              ("angular velocity", w.angular_velocities()),
+                              ("program state", sim.cells.program)):
+                assert np.isfinite(arr).all(), f"{where}: non-finite {name}"
+        out = self.outside()
+        ids = {int(c) for c in sim.cells.id[out]}
+        if self.escape_grace:
+            stuck = ids & self._outside_before
+            assert not stuck, (f"{where}: cells {sorted(stuck)} stayed outside the scene's "
+                               f"fluid region at {w.positions()[out].round(1).tolist()}")
+            self._outside_before = ids
+        else:
+            assert not ids, (f"{where}: cells {sorted(ids)} outside the scene's fluid region "
+                             f"at {w.positions()[out].round(1).tolist()}")
+        m = sample_metrics(sim)
+        assert np.isfinite(m["overlap_max"]), f"{where}: overlap_max {m['overlap_max']}"
+        self.worst_overlap = max(self.worst_overlap, m["overlap_max"])
+        assert m["overlap_max"] <= self.overlap_bound, (
+            f"{where}: overlap_max {m['overlap_max']:.3f} > {self.overlap_bound} cell widths")
+        sim.check_invariants()
+        c = sim.ledger.counts()
+        assert c["created"] == c["alive"] + c["divided"] + c["washed_out"], f"{where}: {c}"
+        assert c["alive"] == sim.cells.n
+
+    def run(self, iterations: int, every: int = 10) -> None:
+        """Step ``iterations`` times, checking every ``every`` iterations and at the end."""
+        for k in range(1, int(iterations) + 1):
+            self.sim.step()
+            if k % every == 0 or k == iterations:
+                self.check()

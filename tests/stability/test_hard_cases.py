@@ -1,0 +1,264 @@
+"""Hard cases of the simulator core, with the invariants of :mod:`.invariants` checked
+all along (no NaN/inf, no centre outside the walls, overlap bounded, counts conserved,
+pili only between living conjugating cells).
+
+Extends tests/sim/test_dense_packing.py (400 cells), test_flow_effect.py,
+test_stiff_pili.py (one pair) and test_mix.py: bigger colonies, 10x flow, stiff pili in a
+colony, extreme damping and dt, long runs, a mix every 20 minutes.  The README's
+"Stability limits" claims are checked where they apply (substeps_taken grows, nothing
+crosses a wall).  Overlap bounds: measured values (seed 0, this machine) in comments.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from conjugation_env.sim import Simulator, load_scene, scene_from_mapping
+
+from ..sim.helpers import scene_mapping
+from .invariants import InvariantChecker
+
+INF = math.inf
+#: Fluid regions (centres must stay inside): the channel scene (inner wall faces 5, 80)
+CHANNEL = [(-INF, 5.0, INF, 80.0)]
+#: the traps scene: main channel, then the two traps (inner faces of the radius-5 walls)
+TRAPS = [(0.0, 5.0, 600.0, 65.0), (120.0, 65.0, 240.0, 190.0), (360.0, 65.0, 480.0, 190.0)]
+#: beyond the open channel ends, outside the domain
+BEYOND_ENDS = [(-INF, -INF, 0.0, INF), (600.0, -INF, INF, INF)]
+
+
+def boxed_lattice(n: int, pad: float, *, growth_speed: int = 30, effects=("growth", "division"),
+                  per_row: int = 40, parameters=None, seed: int = 0, elongation="birth"):
+    """``n`` cells packed in rows (``per_row`` a row) inside a closed ring of walls,
+    ``pad`` of free room on every side; returns (simulator, fluid region)."""
+    rows = -(-n // per_row)
+    x0 = y0 = 20.0 + pad
+    x1, y1 = x0 + per_row * 15.75 + 1, y0 + rows * 10.25 + 1
+    if elongation == "random":
+        x1 += per_row * 15
+    bx0, by0, bx1, by1 = x0 - pad, y0 - pad, x1 + pad, y1 + pad
+    r = 5.0
+    ring = [[bx0 - r, by0 - r], [bx1 + r, by0 - r], [bx1 + r, by1 + r], [bx0 - r, by1 + r],
+            [bx0 - r, by0 - r]]
+    data = scene_mapping(
+        list(effects), width=bx1 + 20, height=by1 + 20, walls=[{"points": ring, "radius": r}],
+        populations=[{"role": "recipient", "count": n, "placement": "lattice",
+                      "orientation": 0, "region": [x0, y0, x1, y1],
+                      "elongation": elongation}],
+        parameters={"growth_speed": growth_speed, **(parameters or {})})
+    sim = Simulator(scene_from_mapping(data), seed=seed)
+    assert sim.cells.n == n
+    return sim, [(bx0, by0, bx1, by1)]
+
+
+def shipped(name: str, seed: int = 0, **overrides) -> Simulator:
+    sc = load_scene(name)
+    return Simulator(sc, sc.build_parameters(overrides), seed=seed)
+
+
+# --- dense packing ----------------------------------------------------------------
+def test_800_cells_growing_into_a_closed_box():
+    """Limit: contact solver + pseudo-velocities with 800 -> ~1160 cells (360 divisions)
+    in a closed box: every centre stays inside the walls, overlap_max <= 0.6 cell widths
+    (measured 0.49), counts conserved."""
+    sim, box = boxed_lattice(800, pad=150.0, growth_speed=10)
+    chk = InvariantChecker(sim, box, overlap_bound=0.6)
+    chk.run(300, every=10)
+    assert sim.ledger.counts()["divided"] >= 300
+    assert chk.worst_overlap > 0
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "FINDING compression guard (simulator.py _elongate, world.py pressure): the guard "
+    "looks at each cell's own deepest contact only, so cells in the middle of a packed "
+    "row keep growing while the row ends are squeezed: overlap_max 0.66 at iteration 160 "
+    "and a centre pushed into the wall (y=19.8 < face 20) at iteration 395"))
+def test_800_cells_filling_their_box_are_held_by_the_compression_guard():
+    """Limit: the compression guard.  800 cells packed with 3 units of room, growing
+    every 5 iterations: growth must wait instead of squeezing cells through each other
+    or into the walls; overlap_max <= 0.6."""
+    sim, box = boxed_lattice(800, pad=3.0, growth_speed=5)
+    chk = InvariantChecker(sim, box, overlap_bound=0.6)
+    chk.run(400, every=5)
+
+
+def test_division_in_crowded_spots():
+    """Limit: daughters placed end to end inside a crowd (random elongations, so
+    cells divide at different times among packed neighbours, growth every 10
+    iterations, 30 units of room): no NaN, no escape, overlap_max <= 0.6 (measured
+    0.52, 511 divisions).  Faster growth (growth_speed 3 or 1) in the same box pushes
+    a centre into the wall: see the xfail test below."""
+    sim, box = boxed_lattice(400, pad=30.0, growth_speed=10, elongation="random")
+    chk = InvariantChecker(sim, box, overlap_bound=0.6)
+    chk.run(400, every=5)
+    assert sim.ledger.counts()["divided"] > 400
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "FINDING compression guard: with growth every 3 iterations a crowded box squeezes a "
+    "cell centre into the wall (y=19.5 < face 20 at iteration 265; overlap_max 1.02)"))
+def test_fast_division_in_crowded_spots_keeps_cells_out_of_walls():
+    """Limit: the compression guard with fast growth (growth_speed 3): every centre
+    stays inside the box."""
+    sim, box = boxed_lattice(400, pad=30.0, growth_speed=3, elongation="random")
+    InvariantChecker(sim, box, overlap_bound=1.5).run(300, every=5)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "FINDING compression guard: overlap_max 0.689 > 0.6 at iteration 500 (3000 cells)"))
+def test_3000_cells_3000_iterations_in_a_closed_box():
+    """Slow version of the dense-packing limit: 3000 cells, 3000 iterations, growth and
+    division with room to grow; overlap_max <= 0.6."""
+    sim, box = boxed_lattice(3000, pad=200.0, growth_speed=30, per_row=60)
+    chk = InvariantChecker(sim, box, overlap_bound=0.6)
+    chk.run(3000, every=50)
+
+
+# --- strong flow --------------------------------------------------------------------
+def test_traps_at_10x_flow_substeps_and_never_crosses_a_wall():
+    """Limit: flow substepping (a cell may move at most ``width`` per substep).  The
+    traps scene at flow_strength 400 (10x the scene's 40): substeps_taken exceeds the
+    iteration count (measured 1709 substeps over 900 iterations), no centre inside the
+    domain ever leaves the channel or the traps (no wall jumped), overlap_max <= 0.6
+    (measured 0.22).  Cells beyond the open channel ends are tolerated here (see the
+    xfail test below)."""
+    sim = shipped("traps", flow_strength=400.0)
+    chk = InvariantChecker(sim, TRAPS + BEYOND_ENDS, overlap_bound=0.6)
+    chk.run(900, every=5)
+    assert sim.substeps_taken > 1.5 * sim.iteration
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "FINDING compression guard: the escapes past the open ends are fixed (cells outside "
+    "the window are washed out, pili broken), but at 10x flow overlap_max reaches 0.635 "
+    "> 0.6 cell widths at iteration 924 (cells pressed against the trap walls)"))
+def test_traps_at_10x_flow_keeps_every_cell_in_the_domain():
+    """Limit: wash-out at open boundaries.  A cell carried past an open end may be
+    outside the domain for one check (washed out at the next iteration), never at two
+    checks in a row."""
+    sim = shipped("traps", flow_strength=400.0)
+    chk = InvariantChecker(sim, TRAPS, overlap_bound=0.6, escape_grace=True)
+    chk.run(1500, every=1)
+
+
+# --- stiff pili ---------------------------------------------------------------------
+def test_1000x_stiff_pili_in_a_conjugating_colony():
+    """Limit: stiff pili substep (stiffness >= m_red*(1/h)^2, safety 2): at 1000x the
+    reference stiffness the README promises 9 substeps while a pilus exists; a whole
+    conjugating colony (many pili at once, made and broken) stays finite, inside the
+    chamber, overlap_max <= 0.6, springs only between living conjugating cells."""
+    sim = shipped("mixing", spring_stiffness=10_000.0, p_d=0.05, cell_infancy=0.0,
+                  c_time=60)
+    assert sim.pilus_substeps == 9
+    chk = InvariantChecker(sim, [(5.0, 5.0, 505.0, 505.0)], overlap_bound=0.6)
+    pili_seen = 0
+    for _ in range(40):
+        chk.run(10, every=10)
+        pili_seen = max(pili_seen, len(sim.spring_cells))
+    assert pili_seen >= 2
+    assert sim.substeps_taken > sim.iteration + 8 * 10  # some iterations took 9 substeps
+    assert np.abs(sim.world.velocities()).max() < 5.0
+
+
+# --- damping and dt -----------------------------------------------------------------
+@pytest.mark.parametrize("damping", [1.0, 0.999999, 1e-6])
+def test_extreme_damping_in_a_dense_box(damping):
+    """Limit: damping in its accepted range (0, 1]: 1 = no surface friction at all,
+    1e-6 = every velocity wiped in a fraction of a step; 400 growing cells in a closed
+    box stay finite, inside, overlap_max <= 0.6."""
+    sim, box = boxed_lattice(400, pad=60.0, growth_speed=5, parameters={"damping": damping})
+    chk = InvariantChecker(sim, box, overlap_bound=0.6)
+    chk.run(200, every=10)
+
+
+@pytest.mark.parametrize("damping", [1.0, 1e-6])
+def test_extreme_damping_with_flow(damping):
+    """Limit: the flow force uses damping**h and exp(-flow_drag*h); at both ends of the
+    damping range the traps scene (flow 150) stays finite and inside its walls."""
+    sim = shipped("traps", flow_strength=150.0, damping=damping)
+    chk = InvariantChecker(sim, TRAPS + BEYOND_ENDS, overlap_bound=0.6)
+    chk.run(450, every=5)
+
+
+@pytest.mark.parametrize("dt", [1e-3, 5.0])
+def test_smallest_and_largest_dt(dt):
+    """Limit: pymunk_steps (dt of one iteration) at 1e-3 and 5 (25x the reference 0.2):
+    a dense box and the traps scene stay finite and inside; at dt = 5 pili need
+    substeps (pilus_substeps 8 with the reference stiffness)."""
+    sim, box = boxed_lattice(400, pad=60.0, growth_speed=5, parameters={"pymunk_steps": dt})
+    InvariantChecker(sim, box, overlap_bound=0.6).run(200, every=10)
+    sim = shipped("traps", pymunk_steps=dt)
+    InvariantChecker(sim, TRAPS + BEYOND_ENDS, overlap_bound=0.6).run(450, every=5)
+    pili = shipped("mixing", pymunk_steps=dt).pilus_substeps
+    assert pili == (8 if dt == 5.0 else 1)
+
+
+# --- long runs ----------------------------------------------------------------------
+def test_channel_for_1500_minutes():
+    """Limit: long runs in a crowded open channel (10800 iterations, ~120 cells): finite,
+    every centre between the channel walls, counts conserved.  overlap_max is asserted
+    below 1.0 cell width (cells never pass through each other): measured 0.89 at ~900
+    min (0.6 is exceeded from ~700 min on, see the xfail test)."""
+    sim = shipped("channel")
+    chk = InvariantChecker(sim, CHANNEL, overlap_bound=1.0)
+    chk.run(sim.params.minutes_to_iterations(1500), every=20)
+    assert chk.worst_overlap > 0.3
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "FINDING (compression guard, simulator.py _elongate / README 'Stability limits'): in "
+    "the channel scene the deepest contact grows over time to 0.89 cell widths at ~900 "
+    "min (0.73 by 800 min) although max_compression = 0.1 should stop growth of "
+    "compressed cells"))
+def test_channel_overlap_stays_below_0_6_cell_widths():
+    """Limit: the compression guard should keep overlaps well below a cell width in a
+    crowded channel over 1000 minutes (bound 0.6 cell widths)."""
+    sim = shipped("channel")
+    InvariantChecker(sim, CHANNEL, overlap_bound=0.6).run(
+        sim.params.minutes_to_iterations(1000), every=10)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene, region", [("channel", CHANNEL), pytest.param(
+    "traps", TRAPS + BEYOND_ENDS, marks=pytest.mark.xfail(strict=True, reason=(
+        "BUG (same as the wash-out escape): a cell that left the domain comes back in "
+        "behind the channel wall, at (599.9, 103.6) at iteration 5100")))])
+def test_5000_minutes(scene, region):
+    """Slow long run: 5000 simulated minutes; finite, inside the walls, overlap < 1."""
+    sim = shipped(scene)
+    InvariantChecker(sim, region, overlap_bound=1.0).run(
+        sim.params.minutes_to_iterations(5000), every=50)
+
+
+# --- mixing -------------------------------------------------------------------------
+def test_mix_every_20_minutes():
+    """Limit: the mixing event's relaxation (overlaps relaxed before time goes on):
+    the mixing chamber mixed every 20 simulated minutes for 560 minutes, pili broken
+    each time; after every mix overlap_max <= 0.6 and counts are unchanged."""
+    sim = shipped("mixing", p_d=0.01)
+    chk = InvariantChecker(sim, [(5.0, 5.0, 505.0, 505.0)], overlap_bound=0.6)
+    every = sim.params.minutes_to_iterations(20)
+    while sim.minutes < 560:
+        counts = sim.counts()
+        sim.mix()
+        assert sim.counts() == counts
+        assert len(sim.spring_cells) == 0
+        assert sim.last_mix["overlap_max"] <= 0.6
+        chk.check()
+        chk.run(every, every=every // 4)
+    assert sim.mixes >= 27
+
+
+def test_mix_in_a_dense_box():
+    """Limit: mixing 800 packed cells (every cell takes another's pose): the relaxation
+    leaves overlap_max <= 0.6 and no centre outside the box."""
+    sim, box = boxed_lattice(800, pad=40.0, growth_speed=10, elongation="random")
+    chk = InvariantChecker(sim, box, overlap_bound=0.6)
+    for _ in range(3):
+        chk.run(60, every=20)
+        sim.mix()
+        chk.check()
