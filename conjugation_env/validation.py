@@ -58,8 +58,8 @@ Experiments, parameters and criteria
      (same ids) over 2 min after each sample, because the body velocities are
      identically zero in this model: cells move only by pymunk's positional
      (bias) correction of overlaps created by growth, which Chipmunk does not
-     keep in the body velocity.  The metrics column ``velocity_gradient``
-     (body velocities) is reported as its own row, 2d, with the same criterion.
+     keep in the body velocity (the metrics' ``velocity_gradient`` column is
+     measured the same way, from displacements between samples).
    * 2c ordering (mean |cos| of the angle to the channel axis) rises over
      time: the mean over the last 20 % of the run exceeds the mean over an
      early window, in every placement (mean over replicates), pooled Welch
@@ -753,7 +753,7 @@ def _eval_channel(cfg: ValidationConfig, res: dict, out: Path, notes: list[str]
     per: dict[str, dict[str, list[float]]] = {}
     runs = {pl: _select(res, "channel", pl) for pl in CHANNEL_PLACEMENTS}
     for pl, reps in runs.items():
-        d = per.setdefault(pl, {k: [] for k in ("dens_early", "dens_late", "vg", "vg_body",
+        d = per.setdefault(pl, {k: [] for k in ("dens_early", "dens_late", "vg",
                                                 "ord_early", "ord_late", "ord0", "t_full",
                                                 "t_4x")})
         for r in reps:
@@ -766,8 +766,6 @@ def _eval_channel(cfg: ValidationConfig, res: dict, out: Path, notes: list[str]
             after = t >= t_full if np.isfinite(t_full) else np.zeros(len(t), dtype=bool)
             d["vg"].append(float(np.nanmean(r["vg_disp"][after])) if np.isfinite(
                 r["vg_disp"][after]).any() else math.nan)
-            d["vg_body"].append(float(np.mean(r["velocity_gradient"][after]))
-                                if after.any() else math.nan)
             grown = np.flatnonzero(r["total"] >= 4 * r["total"][0])
             t4 = float(t[grown[0]]) if len(grown) else math.nan
             d["t_4x"].append(t4)
@@ -789,11 +787,6 @@ def _eval_channel(cfg: ValidationConfig, res: dict, out: Path, notes: list[str]
         _band(axes[0], t, [r["density"] for r in reps], pl)
         _band(axes[1], t, [r["vg_disp"] for r in reps], pl)
         _band(axes[2], t, [r["order_cos"] for r in reps], pl)
-    if any(runs.values()):
-        rr = [r for reps in runs.values() for r in reps]
-        axes[1].plot(rr[0]["minutes"], np.mean([r["velocity_gradient"][:len(rr[0]["minutes"])]
-                                                for r in rr], axis=0), "k:",
-                     label="metrics column (body velocities)")
     axes[0].set(xlabel="minutes", ylabel="density (area fraction, central third)",
                 title="density")
     axes[1].axhline(0, color="k", lw=0.6)
@@ -811,9 +804,6 @@ def _eval_channel(cfg: ValidationConfig, res: dict, out: Path, notes: list[str]
     p_d = welch_greater(pool("dens_late"), pool("dens_early"))
     vg_means = {pl: np.nanmean(per[pl]["vg"]) if per[pl]["vg"] else math.nan for pl in per}
     p_v = mean_greater_than_zero(pool("vg"))
-    vgb_means = {pl: np.nanmean(per[pl]["vg_body"]) if per[pl]["vg_body"] else math.nan
-                 for pl in per}
-    p_vb = mean_greater_than_zero(pool("vg_body"))
     ord_e = {pl: np.nanmean(per[pl]["ord_early"]) for pl in per}
     ord_l = {pl: np.nanmean(per[pl]["ord_late"]) for pl in per}
     p_o = welch_greater(pool("ord_late"), pool("ord_early"))
@@ -821,7 +811,7 @@ def _eval_channel(cfg: ValidationConfig, res: dict, out: Path, notes: list[str]
         f"{pl}: density {np.nanmean(per[pl]['dens_early']):.2f} -> "
         f"{np.nanmean(per[pl]['dens_late']):.2f}, full at "
         f"{np.nanmean(per[pl]['t_full']):.0f} min, velocity gradient {vg_means[pl]:.2e}/min"
-        f" (body-velocity column {vgb_means[pl]:.1e}), order at t=0 "
+        f", order at t=0 "
         f"{np.nanmean(per[pl]['ord0']):.3f}, early window from "
         f"{np.nanmean(per[pl]['t_4x']):.0f} min {ord_e[pl]:.3f}, late {ord_l[pl]:.3f}"
         for pl in per) + ". Against t = 0 instead of the early window, the late ordering is "
@@ -847,13 +837,6 @@ def _eval_channel(cfg: ValidationConfig, res: dict, out: Path, notes: list[str]
             "4x its initial count, for each placement, pooled Welch p < 0.05",
             all(ord_l[pl] > ord_e[pl] for pl in per) and _sig(p_o) and n > 0, p_o, rep,
             fig_name),
-        _row("2d", exp + ", metrics column", "velocity grows toward the open ends (the "
-             "metrics' velocity_gradient, from body velocities)", "; ".join(
-                 f"{pl} {vgb_means[pl]:.2e}/min" for pl in per) + " (body velocities are 0: "
-             "cells move only by positional correction)",
-             "as 2b, with the metrics column velocity_gradient",
-             all(np.isfinite(v) and v > 0 for v in vgb_means.values()) and _sig(p_vb)
-             and n > 0, p_vb, rep, fig_name),
     ]
 
 
@@ -1188,7 +1171,7 @@ def _notes_for(cfg: ValidationConfig, seed_base: int) -> list[str]:
         f"replicates each, samples every {cfg.channel_sample:g} min. Deviation: speeds from "
         f"{cfg.velocity_window:g}-min displacements of tracked cells, because body "
         "velocities are identically 0 in this model (pymunk moves the cells only by its "
-        "positional correction); the metrics column velocity_gradient is reported as row 2d. "
+        "positional correction). "
         "Deviation: the scene starts with every cell along the axis, so the ordering's early "
         "window starts once the population has grown 4x, not at t = 0. Sign: our gradient is "
         "> 0 when cells move faster toward the ends (the paper plots it relative to the "

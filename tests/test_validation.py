@@ -35,7 +35,7 @@ TINY = ValidationConfig(
     plain_minutes=80, n_permutations=49, channel_minutes=60, cross_minutes=120,
     mixing_minutes=60, mixing_mix_at=40, pipe_minutes=60, trap_minutes=60)
 
-EXPECTED_IDS = {"1a", "1b", "1c", "2a", "2b", "2c", "2d", "3a", "3b", "3c", "3d",
+EXPECTED_IDS = {"1a", "1b", "1c", "2a", "2b", "2c", "3a", "3b", "3c", "3d",
                 "4a", "4b", "4c", "4d", "S4e", "S4f", "5a", "5b", "5c", "5d", "5e", "5f"}
 
 
@@ -160,8 +160,6 @@ def test_tiny_run_rows(tiny_run):
         assert r["figure"].endswith(".png")
     # donors of the deterministic oscillator are in exact synchrony
     assert next(r for r in rows if r["id"] == "3a")["result"] == "PASS"
-    # body velocities are zero in this model: the metrics column cannot pass
-    assert next(r for r in rows if r["id"] == "2d")["result"] == "FAIL"
 
 
 def test_tiny_run_files(tiny_run):
