@@ -217,5 +217,36 @@ def params(markdown: bool) -> None:
             click.echo(f"{name:24s} {default:>10s}  {unit:22s} {doc}")
 
 
+@main.command(context_settings={"ignore_unknown_options": True, "allow_extra_args": True,
+                                "help_option_names": []})
+@click.argument("args", nargs=-1, type=click.UNPROCESSED)
+def train(args: tuple[str, ...]) -> None:
+    """Train an SB3 policy: ENV_ID --algo ppo|dqn|sac [...] (python -m training.train -h)."""
+    from training.train import main as train_main
+
+    train_main(list(args))
+
+
+@main.command()
+@click.argument("env_id")
+@click.option("--policies", default="untouched,schedule,heuristic,random", show_default=True,
+              help="Comma-separated agent names (ppo:PATH for a trained model; trusted files).")
+@click.option("--episodes", type=click.IntRange(min=1), default=15, show_default=True)
+@click.option("--seed-base", type=click.IntRange(min=0), default=10_000, show_default=True,
+              help="First held-out env seed (training uses seeds < 10000).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("runs/evaluation"), show_default=True)
+@click.option("--env-kwargs", default="{}", show_default=True, help="JSON dict of env kwargs.")
+@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True)
+def evaluate(env_id: str, policies: str, episodes: int, seed_base: int, out: Path,
+             env_kwargs: str, workers: int) -> None:
+    """Run policies on the same held-out seeds; write episodes, summary table and chart."""
+    from .evaluate import evaluate as run_evaluation
+
+    names = [p.strip() for p in policies.split(",") if p.strip()]
+    run_evaluation(env_id, names, episodes=episodes, seed_base=seed_base, out=out,
+                   env_kwargs=json.loads(env_kwargs), workers=workers, echo=click.echo)
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -1,0 +1,35 @@
+"""Policies for the conjugation_env Gymnasium envs, behind one interface.
+
+Every policy has ``act(observation, info) -> action`` (an action of the env's
+action space) and ``reset(seed=None)`` (call it at every episode start).
+``make_agent(name, env, **kw)`` builds one by name:
+
+============== ===========================================================
+name           policy
+============== ===========================================================
+``untouched``  never mix; constant nominal flow (the scene's flow_strength)
+``schedule``   the paper's protocol: mix once at 420 min; a fixed flow schedule
+``random``     uniform random actions (seeded: ``seed=``)
+``heuristic``  mix when recipient isolation crosses a threshold; flow rises
+               with trap segregation
+``ppo:PATH``   a trained Stable-Baselines3 model (also ``dqn:PATH``, ``sac:PATH``)
+============== ===========================================================
+
+SB3 model files are loaded with pickle inside SB3: load only trusted files.
+"""
+
+from __future__ import annotations
+
+from .baselines import (
+    HeuristicPolicy,
+    Policy,
+    RandomPolicy,
+    SchedulePolicy,
+    UntouchedPolicy,
+    isolation_index,
+)
+from .registry import BASELINES, make_agent
+from .sb3 import SB3Policy
+
+__all__ = ["Policy", "UntouchedPolicy", "SchedulePolicy", "RandomPolicy", "HeuristicPolicy",
+           "SB3Policy", "isolation_index", "make_agent", "BASELINES"]

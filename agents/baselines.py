@@ -1,0 +1,214 @@
+"""Baseline policies: untouched, schedule, random, heuristic.
+
+All of them read the env's configuration once (action mode, ``max_flow``, the
+scene's nominal ``flow_strength``, grid shape) from ``env.unwrapped`` (a
+:class:`~conjugation_env.envs.ConjugationEnv`) and then act from the
+observation and info alone.  Actions are built by :meth:`Policy.encode` from a
+flow ``u`` (lattice units per minute) and a mix flag, so the same rule works in
+the ``"mix"``, ``"flow"`` and ``"flow+mix"`` action modes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Policy", "UntouchedPolicy", "SchedulePolicy", "RandomPolicy", "HeuristicPolicy",
+           "isolation_index", "PAPER_MIX_MINUTES"]
+
+#: The paper's mixing time (Fig. 5): mix once at 420 min, read Y at 560 min.
+PAPER_MIX_MINUTES = 420.0
+
+
+class Policy:
+    """The common interface: ``act(observation, info) -> action`` and ``reset()``.
+
+    ``env`` is a conjugation_env Gymnasium env (wrapped or not).
+    """
+
+    name = "policy"
+
+    def __init__(self, env: Any) -> None:
+        base = env.unwrapped
+        self.action_space = env.action_space
+        self.action_mode: str = base.action_mode
+        self.max_flow: float = float(base.max_flow)
+        self.controls_flow: bool = self.action_mode in ("flow", "flow+mix")
+        self.controls_mix: bool = self.action_mode in ("mix", "flow+mix")
+        # the scene's flow, at which the colony was pre-grown ("nominal"); 0 without flow
+        has_flow = "flow" in base.scene.effects
+        self.nominal_flow: float = float(base.params.flow_strength) if has_flow else 0.0
+        self.decision_minutes: float = float(base.decision_minutes)
+        self.grid_shape: tuple[int, int] = tuple(base.grid_shape)
+        self.flat_obs: bool = bool(base.flat_obs) if hasattr(base, "flat_obs") else (
+            not hasattr(env.observation_space, "spaces"))
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start of an episode (stateless policies ignore it)."""
+
+    def act(self, observation: Any, info: Mapping[str, Any]) -> Any:  # pragma: no cover
+        raise NotImplementedError
+
+    # --- helpers ---
+    def flow_to_action(self, u: float) -> float:
+        """Flow u (lattice units/min) -> action component a, u = (a + 1) / 2 * max_flow."""
+        return float(np.clip(2.0 * u / self.max_flow - 1.0, -1.0, 1.0))
+
+    def encode(self, u: float | None = None, mix: bool = False) -> Any:
+        """The env action for flow ``u`` (default: nominal) and a mix flag."""
+        if self.action_mode == "mix":
+            return int(bool(mix))
+        a = self.flow_to_action(self.nominal_flow if u is None else u)
+        if self.action_mode == "flow":
+            return np.array([a], dtype=np.float32)
+        return np.array([a, 1.0 if mix else -1.0], dtype=np.float32)
+
+    def grid(self, observation: Any) -> np.ndarray:
+        """The (3, H, W) occupancy grid of an observation (Dict or flat)."""
+        if isinstance(observation, Mapping):
+            return np.asarray(observation["grid"])
+        rows, cols = self.grid_shape
+        return np.asarray(observation)[: 3 * rows * cols].reshape(3, rows, cols)
+
+
+class UntouchedPolicy(Policy):
+    """Never mix; hold the scene's nominal flow (its ``flow_strength``) throughout."""
+
+    name = "untouched"
+
+    def act(self, observation: Any, info: Mapping[str, Any]) -> Any:
+        return self.encode(None, mix=False)
+
+
+class SchedulePolicy(Policy):
+    """The paper's protocol: mix once at ``mix_minutes`` (420); a fixed flow schedule.
+
+    Mix rule: mix at the first decision whose ``info["minutes"]`` is at least
+    ``mix_minutes - decision_minutes / 2`` (so exactly at 420 min on the default
+    Mixing-v0 grid, and at the nearest decision otherwise), once per episode.
+    Flow: ``flow_schedule`` is a sequence of ``(from_minutes, u)`` pairs (u in
+    lattice units/min), piecewise constant; the default holds the nominal flow
+    and switches to ``max_flow`` from ``strong_from`` (350) minutes on: a fixed,
+    observation-blind protocol, not one taken from the paper.
+    """
+
+    name = "schedule"
+
+    def __init__(self, env: Any, mix_minutes: float = PAPER_MIX_MINUTES,
+                 flow_schedule: Sequence[tuple[float, float]] | None = None,
+                 strong_from: float = 350.0) -> None:
+        super().__init__(env)
+        self.mix_minutes = float(mix_minutes)
+        if flow_schedule is None:
+            flow_schedule = [(0.0, self.nominal_flow), (strong_from, self.max_flow)]
+        self.flow_schedule = sorted((float(t), float(u)) for t, u in flow_schedule)
+        self._mixed = False
+
+    def reset(self, seed: int | None = None) -> None:
+        self._mixed = False
+
+    def wants_mix(self, minutes: float) -> bool:
+        """The decision rule (stateful: True at most once per episode)."""
+        if self._mixed or minutes < self.mix_minutes - self.decision_minutes / 2:
+            return False
+        self._mixed = True
+        return True
+
+    def flow_at(self, minutes: float) -> float:
+        u = self.flow_schedule[0][1]
+        for t, v in self.flow_schedule:
+            if minutes >= t:
+                u = v
+        return u
+
+    def act(self, observation: Any, info: Mapping[str, Any]) -> Any:
+        minutes = float(info["minutes"])
+        mix = self.wants_mix(minutes) if self.controls_mix else False
+        return self.encode(self.flow_at(minutes) if self.controls_flow else None, mix=mix)
+
+
+class RandomPolicy(Policy):
+    """Uniform random actions from its own generator: ``reset(seed)`` reseeds it
+    (``reset()`` without a seed continues the stream), so a seed fixes the actions."""
+
+    name = "random"
+
+    def __init__(self, env: Any, seed: int | None = 0) -> None:
+        super().__init__(env)
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self, seed: int | None = None) -> None:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed if self.seed is None else [self.seed, seed])
+
+    def act(self, observation: Any, info: Mapping[str, Any]) -> Any:
+        space = self.action_space
+        if hasattr(space, "n"):
+            return int(self.rng.integers(space.n))
+        return self.rng.uniform(space.low, space.high).astype(space.dtype)
+
+
+def isolation_index(grid: np.ndarray, threshold: float = 1e-6) -> float:
+    """Share of recipient-occupied bins with no donor in their 3 x 3 neighbourhood.
+
+    ``grid`` is the (3, H, W) occupancy grid (donors, recipients,
+    transconjugants).  0 when there are no recipient bins.  In the mixing scene
+    transconjugants never donate, so only donors count as plasmid sources.
+    """
+    donors = np.asarray(grid[0]) > threshold
+    recipients = np.asarray(grid[1]) > threshold
+    n = int(recipients.sum())
+    if n == 0:
+        return 0.0
+    pad = np.pad(donors, 1)
+    near = np.zeros_like(donors)
+    h, w = donors.shape
+    for dy in range(3):
+        for dx in range(3):
+            near |= pad[dy:dy + h, dx:dx + w]
+    return float((recipients & ~near).sum() / n)
+
+
+class HeuristicPolicy(Policy):
+    """Hand-written rule on the observation's grid.
+
+    Mix: once the isolation index (:func:`isolation_index`: share of recipient
+    bins with no donor next to them) reaches ``mix_threshold`` (default 0.6), and
+    not before ``min_minutes``; a mix is asked for only while mixes are left
+    (``info["mixes_left"]``).  Flow: nominal flow plus a rise towards ``max_flow``
+    proportional to the same index (trap segregation) between ``flow_low`` and
+    ``flow_high``, held down to nominal once more than ``max_washout`` of all cells
+    have been washed out (observation scalar 7).
+    """
+
+    name = "heuristic"
+
+    def __init__(self, env: Any, mix_threshold: float = 0.6, min_minutes: float = 0.0,
+                 flow_low: float = 0.3, flow_high: float = 0.8,
+                 max_washout: float = 0.5) -> None:
+        super().__init__(env)
+        self.mix_threshold = float(mix_threshold)
+        self.min_minutes = float(min_minutes)
+        self.flow_low, self.flow_high = float(flow_low), float(flow_high)
+        self.max_washout = float(max_washout)
+
+    def _washout(self, observation: Any) -> float:
+        scalars = (observation["scalars"] if isinstance(observation, Mapping)
+                   else np.asarray(observation)[-8:])
+        return float(scalars[7])
+
+    def act(self, observation: Any, info: Mapping[str, Any]) -> Any:
+        iso = isolation_index(self.grid(observation))
+        mix = (self.controls_mix and iso >= self.mix_threshold
+               and float(info.get("minutes", 0.0)) >= self.min_minutes
+               and int(info.get("mixes_left", 1)) > 0)
+        u = None
+        if self.controls_flow:
+            frac = np.clip((iso - self.flow_low) / max(self.flow_high - self.flow_low, 1e-9), 0, 1)
+            u = self.nominal_flow + frac * (self.max_flow - self.nominal_flow)
+            if self._washout(observation) > self.max_washout:
+                u = self.nominal_flow
+        return self.encode(u, mix=bool(mix))

@@ -1,0 +1,74 @@
+"""A trained Stable-Baselines3 model behind the :class:`~agents.baselines.Policy` interface."""
+
+from __future__ import annotations
+
+import pickle
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["SB3Policy", "ALGOS"]
+
+#: Algorithm names accepted by ``algo=`` (and by ``make_agent("ppo:PATH")``).
+ALGOS = ("ppo", "dqn", "sac", "a2c", "td3")
+
+
+def _algo_class(algo: str):
+    import stable_baselines3 as sb3
+
+    name = algo.lower()
+    if name not in ALGOS:
+        raise ValueError(f"algo={algo!r}: expected one of {', '.join(ALGOS)}")
+    return getattr(sb3, name.upper())
+
+
+class SB3Policy:
+    """``act(obs, info)`` = ``model.predict(obs, deterministic=True)`` of a saved SB3 model.
+
+    ``path``: a ``.zip`` saved by ``model.save`` (``training.train`` writes
+    ``final_model.zip`` and ``best/best_model.zip``).  ``algo``: ppo, dqn, sac...
+    ``vecnormalize``: a ``VecNormalize`` statistics file saved at training; by
+    default ``vecnormalize.pkl`` beside the model (or one folder up) is used if
+    present, so observations are normalised as in training.
+
+    **Security:** SB3 model files (and VecNormalize files) are loaded with
+    pickle inside SB3, which can run arbitrary code: load only files from a
+    trusted source.
+    """
+
+    name = "sb3"
+
+    def __init__(self, path: str | Path, algo: str = "ppo", env: Any = None,
+                 vecnormalize: str | Path | None = None, device: str = "cpu") -> None:
+        self.path = Path(path)
+        self.algo = algo.lower()
+        self.name = f"{self.algo}:{self.path}"
+        self.model = _algo_class(self.algo).load(self.path, device=device)
+        self.action_space = env.action_space if env is not None else self.model.action_space
+        if vecnormalize is None:
+            for cand in (self.path.parent / "vecnormalize.pkl",
+                         self.path.parent.parent / "vecnormalize.pkl"):
+                if cand.is_file():
+                    vecnormalize = cand
+                    break
+        self.obs_norm = None
+        if vecnormalize is not None:
+            with open(vecnormalize, "rb") as f:  # trusted files only (see above)
+                self.obs_norm = pickle.load(f)
+            self.obs_norm.training = False
+
+    def reset(self, seed: int | None = None) -> None:
+        """Nothing to reset (the policies here are feed-forward)."""
+
+    def act(self, observation: Any, info: Mapping[str, Any]) -> Any:
+        obs = observation
+        if self.obs_norm is not None and getattr(self.obs_norm, "norm_obs", False):
+            obs = self.obs_norm.normalize_obs(observation)
+        action, _ = self.model.predict(obs, deterministic=True)
+        if hasattr(self.action_space, "n"):
+            return int(np.asarray(action).item())
+        space = self.action_space
+        return np.clip(np.asarray(action, dtype=space.dtype).reshape(space.shape),
+                       space.low, space.high)

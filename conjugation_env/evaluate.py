@@ -1,0 +1,206 @@
+"""Evaluate policies on held-out seeds: per-episode final Y, summary table, Fig. 5C-style chart.
+
+::
+
+    conjugation-env evaluate conjugation_env/Mixing-v0 \\
+        --policies untouched,schedule,heuristic,random,ppo:runs/.../best_model.zip \\
+        --episodes 15 --seed-base 10000 --out runs/evaluation
+
+Every policy runs the same episodes: env seeds ``seed_base + i``, i < episodes
+(default ``seed_base`` 10 000: training, :mod:`training.train`, uses seeds
+below 10 000).  Under ``out``: ``episodes.csv`` and ``results.json`` (per
+episode: policy, episode, env seed, simulator seed, final ``Y`` =
+``info["Y"]`` at the end, return, steps, mixes), ``summary.md`` / ``summary.csv``
+(per policy: n, mean and sd of the final Y, t-based 95 % CI, gain over
+``untouched`` (absolute and %), one-sided Welch t-test p and Mann-Whitney U p
+for "greater than untouched"; mean and sd of the return), and ``final_Y.png``
+(bars: mean final Y, error bars: 95 % CI, dots: episodes).  ``untouched`` is
+added as the reference if it is not listed.  All files are written atomically.
+``workers=2`` runs the policies in a process pool.
+
+Policies are :func:`agents.make_agent` names (SB3 model files are pickles:
+trusted files only).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .sim.io import atomic_path, atomic_write_text
+
+__all__ = ["evaluate", "run_episodes", "summarise", "EVAL_SEED_BASE", "REFERENCE",
+           "SUMMARY_COLUMNS"]
+
+EVAL_SEED_BASE = 10_000
+REFERENCE = "untouched"
+SUMMARY_COLUMNS = ("policy", "n", "mean_Y", "sd_Y", "ci95_low", "ci95_high", "gain_Y",
+                   "gain_pct", "welch_p", "mannwhitney_p", "mean_return", "sd_return")
+EPISODE_COLUMNS = ("policy", "episode", "seed", "sim_seed", "final_Y", "return", "steps",
+                   "mixes", "mix_minutes")
+
+
+def run_episodes(env_id: str, policy: str, seeds: Sequence[int],
+                 env_kwargs: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """Run ``policy`` for one episode per env seed; one record per episode."""
+    import conjugation_env  # noqa: F401
+    from agents import make_agent
+    from conjugation_env.envs import make
+
+    env = make(env_id, **(env_kwargs or {}))
+    agent = make_agent(policy, env)
+    rows = []
+    for i, seed in enumerate(seeds):
+        obs, info = env.reset(seed=int(seed))
+        agent.reset(seed=int(seed))
+        sim_seed = info.get("sim_seed")
+        ret, steps, mix_minutes = 0.0, 0, []
+        while True:
+            action = agent.act(obs, info)
+            minutes = float(info["minutes"])
+            obs, reward, terminated, truncated, info = env.step(action)
+            ret += float(reward)
+            steps += 1
+            if info.get("mixed"):
+                mix_minutes.append(minutes)
+            if terminated or truncated:
+                break
+        rows.append({"policy": policy, "episode": i, "seed": int(seed), "sim_seed": sim_seed,
+                     "final_Y": float(info["Y"]), "return": ret, "steps": steps,
+                     "mixes": int(info.get("mixes_used", 0)),
+                     "mix_minutes": ";".join(f"{m:g}" for m in mix_minutes)})
+    env.close()
+    return rows
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+def summarise(rows: Sequence[dict[str, Any]], policies: Sequence[str],
+              reference: str = REFERENCE) -> list[dict[str, Any]]:
+    """One summary row per policy (columns :data:`SUMMARY_COLUMNS`); p-values
+    are None for the reference itself and where undefined (e.g. zero variance)."""
+    from scipy import stats
+
+    by = {p: np.array([r["final_Y"] for r in rows if r["policy"] == p]) for p in policies}
+    rets = {p: np.array([r["return"] for r in rows if r["policy"] == p]) for p in policies}
+    ref = by[reference]
+    out = []
+    for p in policies:
+        y, n = by[p], len(by[p])
+        mean = float(y.mean())
+        sd = float(y.std(ddof=1)) if n > 1 else 0.0
+        half = float(stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n)) if n > 1 else 0.0
+        gain = mean - float(ref.mean())
+        welch = mwu = None
+        if p != reference and n > 1 and len(ref) > 1:
+            if sd > 0 or ref.std() > 0:
+                welch = _finite(stats.ttest_ind(y, ref, equal_var=False,
+                                                alternative="greater").pvalue)
+            mwu = _finite(stats.mannwhitneyu(y, ref, alternative="greater").pvalue)
+        out.append({"policy": p, "n": n, "mean_Y": mean, "sd_Y": sd,
+                    "ci95_low": mean - half, "ci95_high": mean + half, "gain_Y": gain,
+                    "gain_pct": _finite(100.0 * gain / ref.mean()) if ref.mean() > 0 else None,
+                    "welch_p": welch, "mannwhitney_p": mwu,
+                    "mean_return": float(rets[p].mean()),
+                    "sd_return": float(rets[p].std(ddof=1)) if n > 1 else 0.0})
+    return out
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def markdown_table(summary: Sequence[dict[str, Any]]) -> str:
+    head = ("| policy | n | final Y mean ± sd | 95 % CI | gain vs untouched | Welch p (>) "
+            "| Mann-Whitney p (>) | return mean ± sd |")
+    lines = [head, "|" + "---|" * 8]
+    for s in summary:
+        gain = _fmt(s["gain_Y"]) + (f" ({s['gain_pct']:+.1f} %)" if s["gain_pct"] is not None
+                                    else "")
+        lines.append(f"| {s['policy']} | {s['n']} | {s['mean_Y']:.4f} ± {s['sd_Y']:.4f} "
+                     f"| [{s['ci95_low']:.4f}, {s['ci95_high']:.4f}] | {gain} "
+                     f"| {_fmt(s['welch_p'])} | {_fmt(s['mannwhitney_p'])} "
+                     f"| {s['mean_return']:.4f} ± {s['sd_return']:.4f} |")
+    return "\n".join(lines) + "\n"
+
+
+def _csv_text(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in columns})
+    return buf.getvalue()
+
+
+def _plot(path: Path, summary, rows, env_id: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [s["policy"] for s in summary]
+    x = np.arange(len(names))
+    means = np.array([s["mean_Y"] for s in summary])
+    err = np.array([[s["mean_Y"] - s["ci95_low"] for s in summary],
+                    [s["ci95_high"] - s["mean_Y"] for s in summary]])
+    fig, ax = plt.subplots(figsize=(1.2 * len(names) + 2, 3.5))
+    ax.bar(x, means, yerr=err, capsize=4, color="0.75", edgecolor="k")
+    rng = np.random.default_rng(0)
+    for i, p in enumerate(names):
+        y = [r["final_Y"] for r in rows if r["policy"] == p]
+        ax.scatter(i + rng.uniform(-0.15, 0.15, len(y)), y, s=10, color="k", zorder=3)
+    labels = [n if len(n) <= 14 else n.split(":")[0] for n in names]
+    ax.set_xticks(x, labels, rotation=20)
+    ax.set_ylabel("final Y = T/(R+T)")
+    ax.set_title(f"{env_id}: final Y (mean, 95 % CI; n = {summary[0]['n']})", fontsize=9)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=120)
+    plt.close(fig)
+
+
+def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
+             seed_base: int = EVAL_SEED_BASE, out: str | Path = "runs/evaluation",
+             env_kwargs: dict[str, Any] | None = None, workers: int = 1,
+             echo: Callable[[str], Any] | None = print) -> dict[str, Any]:
+    """Run, summarise and write; return ``{"episodes": rows, "summary": rows, ...}``."""
+    policies = list(dict.fromkeys(policies))
+    if REFERENCE not in policies:
+        policies.insert(0, REFERENCE)
+    seeds = [seed_base + i for i in range(episodes)]
+    if workers > 1:
+        with ProcessPoolExecutor(min(workers, len(policies))) as pool:
+            futs = [pool.submit(run_episodes, env_id, p, seeds, env_kwargs) for p in policies]
+            rows = [r for f in futs for r in f.result()]
+    else:
+        rows = [r for p in policies for r in run_episodes(env_id, p, seeds, env_kwargs)]
+    summary = summarise(rows, policies)
+    out = Path(out)
+    table = markdown_table(summary)
+    atomic_write_text(out / "episodes.csv", _csv_text(rows, EPISODE_COLUMNS))
+    atomic_write_text(out / "summary.csv", _csv_text(summary, SUMMARY_COLUMNS))
+    atomic_write_text(out / "summary.md", f"# {env_id}: final Y on seeds {seeds[0]}.."
+                      f"{seeds[-1]}\n\n" + table)
+    result = {"env_id": env_id, "env_kwargs": env_kwargs or {}, "seeds": seeds,
+              "policies": policies, "episodes": rows, "summary": summary}
+    atomic_write_text(out / "results.json", json.dumps(result, indent=2) + "\n")
+    _plot(out / "final_Y.png", summary, rows, env_id)
+    if echo is not None:
+        echo(table.rstrip())
+        echo(f"-> {out}/")
+    return result

@@ -1,0 +1,195 @@
+"""Train a Stable-Baselines3 policy on a conjugation_env env.
+
+::
+
+    python -m training.train conjugation_env/Mixing-v0 --algo ppo --timesteps 200000 \\
+        --n-envs 2 --seed 0 --out runs/training
+    conjugation-env train conjugation_env/Mixing-v0 --algo ppo ...   # the same
+
+Hyperparameters: ``training/hyperparams/{algo}.yml`` keyed by env id (RL
+Baselines3 Zoo layout); per env: ``n_envs``, ``n_timesteps``, ``policy``,
+``normalize`` (VecNormalize), ``env_kwargs`` (passed to
+:func:`conjugation_env.envs.make`) and the algorithm's own kwargs.  Command-line
+values win over the YAML.
+
+Outputs under ``OUT/<env>/<algo>_seed<S>/``: ``final_model.zip``,
+``best/best_model.zip`` (EvalCallback), ``checkpoints/``, ``vecnormalize.pkl``
+(with ``--normalize``), ``eval/evaluations.npz``, ``config.json``, and TensorBoard
+logs in ``tb/`` when tensorboard is installed.
+
+**Seed convention.**  Training uses env seeds below :data:`TRAIN_SEED_LIMIT`
+(10 000): the training envs get ``seed + i`` (i < n_envs), the EvalCallback env
+``seed + EVAL_CALLBACK_OFFSET`` (5000); ``--seed`` must keep all of them below
+10 000.  Held-out evaluation (:mod:`conjugation_env.evaluate`) uses env seeds
+from ``seed_base`` >= 10 000.  An env seed seeds the env's generator, which
+draws the simulator seed of each episode (later resets continue the stream),
+so training and evaluation episodes come from disjoint seeded streams;
+``evaluate`` records each episode's ``sim_seed``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import importlib.util
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+__all__ = ["train", "load_hyperparams", "main", "TRAIN_SEED_LIMIT", "EVAL_CALLBACK_OFFSET",
+           "HYPERPARAMS_DIR"]
+
+TRAIN_SEED_LIMIT = 10_000
+EVAL_CALLBACK_OFFSET = 5_000
+HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
+#: YAML keys that are not the algorithm's constructor kwargs.
+_SCRIPT_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs")
+
+
+def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
+    """The YAML entry for ``env_id`` in ``hyperparams/{algo}.yml`` (or ``path``)."""
+    path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
+    with open(path) as f:
+        table = yaml.safe_load(f) or {}
+    if env_id not in table:
+        raise KeyError(f"{path}: no entry for {env_id!r} (has: {', '.join(table) or 'none'})")
+    return dict(table[env_id])
+
+
+def _make_env(env_id: str, env_kwargs: dict[str, Any]):
+    import conjugation_env  # noqa: F401  (registers the ids)
+    from conjugation_env.envs import make
+
+    return make(env_id, **env_kwargs)
+
+
+def _vec_env(env_id: str, env_kwargs: dict[str, Any], n_envs: int, seed: int):
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+
+    fns = [functools.partial(_make_env, env_id, dict(env_kwargs)) for _ in range(n_envs)]
+    vec = SubprocVecEnv(fns) if n_envs > 1 else DummyVecEnv(fns)
+    vec.seed(seed)
+    return VecMonitor(vec)
+
+
+def train(env_id: str, algo: str = "ppo", *, timesteps: int | None = None,
+          n_envs: int | None = None, seed: int = 0, out: str | Path = "runs/training",
+          resume: str | Path | None = None, normalize: bool | None = None,
+          hyperparams: dict[str, Any] | None = None, hyperparams_path: str | Path | None = None,
+          eval_freq: int = 2000, eval_episodes: int = 5, save_freq: int = 10_000,
+          progress_bar: bool = True, verbose: int = 1, echo=print) -> Path:
+    """Train and save; return the path of ``final_model.zip``.
+
+    ``hyperparams`` replaces the YAML entry when given (tests use it).
+    ``eval_freq`` / ``save_freq`` are in total env steps (over all envs).
+    """
+    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.sb3 import _algo_class
+
+    algo = algo.lower()
+    hp = dict(hyperparams) if hyperparams is not None else load_hyperparams(
+        algo, env_id, hyperparams_path)
+    n_envs = int(n_envs if n_envs is not None else hp.get("n_envs", 1))
+    timesteps = int(timesteps if timesteps is not None else hp.get("n_timesteps", 100_000))
+    normalize = bool(normalize if normalize is not None else hp.get("normalize", False))
+    policy = hp.get("policy", "MultiInputPolicy")
+    env_kwargs = dict(hp.get("env_kwargs") or {})
+    algo_kwargs = {k: v for k, v in hp.items() if k not in _SCRIPT_KEYS}
+    eval_seed = seed + EVAL_CALLBACK_OFFSET
+    if not (0 <= seed and seed + n_envs <= EVAL_CALLBACK_OFFSET and eval_seed < TRAIN_SEED_LIMIT):
+        raise ValueError(f"seed={seed}: training seeds must satisfy 0 <= seed and seed + n_envs "
+                         f"<= {EVAL_CALLBACK_OFFSET} (evaluation seeds start at "
+                         f"{TRAIN_SEED_LIMIT})")
+
+    run_dir = Path(out) / env_id.replace("/", "_") / f"{algo}_seed{seed}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    set_random_seed(seed)
+
+    venv = _vec_env(env_id, env_kwargs, n_envs, seed)
+    eval_env = _vec_env(env_id, env_kwargs, 1, eval_seed)
+    vecnorm_path = run_dir / "vecnormalize.pkl"
+    if normalize:
+        old = Path(resume).parent / "vecnormalize.pkl" if resume else None
+        if old is not None and old.is_file():
+            venv = VecNormalize.load(str(old), venv)
+        else:
+            venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
+        eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
+
+    tb_dir = None
+    if importlib.util.find_spec("tensorboard") is not None:
+        tb_dir = str(run_dir / "tb")
+    else:
+        echo("tensorboard is not installed: no TensorBoard logs (pip install tensorboard)")
+    if progress_bar and (importlib.util.find_spec("tqdm") is None
+                         or importlib.util.find_spec("rich") is None):
+        echo("the progress bar needs tqdm and rich: disabled (pip install tqdm rich)")
+        progress_bar = False
+
+    cls = _algo_class(algo)
+    if resume:
+        model = cls.load(resume, env=venv, device="cpu", tensorboard_log=tb_dir)
+        echo(f"resuming from {resume} at {model.num_timesteps} steps")
+    else:
+        model = cls(policy, venv, seed=seed, verbose=verbose, device="cpu",
+                    tensorboard_log=tb_dir, **algo_kwargs)
+
+    config = {"env_id": env_id, "algo": algo, "seed": seed, "n_envs": n_envs,
+              "timesteps": timesteps, "normalize": normalize, "policy": policy,
+              "env_kwargs": env_kwargs, "algo_kwargs": algo_kwargs, "eval_seed": eval_seed,
+              "resume": str(resume) if resume else None}
+    (run_dir / "config.json").write_text(json.dumps(config, indent=2, default=str) + "\n")
+
+    callbacks = [
+        EvalCallback(eval_env, n_eval_episodes=eval_episodes,
+                     eval_freq=max(1, eval_freq // n_envs), deterministic=True,
+                     best_model_save_path=str(run_dir / "best"),
+                     log_path=str(run_dir / "eval"), verbose=verbose),
+        CheckpointCallback(save_freq=max(1, save_freq // n_envs),
+                           save_path=str(run_dir / "checkpoints"), name_prefix=algo,
+                           save_vecnormalize=normalize),
+    ]
+    model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=progress_bar,
+                reset_num_timesteps=not resume, tb_log_name=algo)
+    final = run_dir / "final_model.zip"
+    model.save(final)
+    if normalize:
+        venv.save(str(vecnorm_path))
+    venv.close()
+    eval_env.close()
+    echo(f"saved {final}")
+    return final
+
+
+def main(argv: list[str] | None = None) -> Path:
+    p = argparse.ArgumentParser(prog="python -m training.train", description=__doc__.split("\n")[0])
+    p.add_argument("env_id")
+    p.add_argument("--algo", default="ppo", choices=["ppo", "dqn", "sac"])
+    p.add_argument("--timesteps", type=int, default=None, help="default: the YAML's n_timesteps")
+    p.add_argument("--n-envs", type=int, default=None, help="default: the YAML's n_envs")
+    p.add_argument("--seed", type=int, default=0, help="training seed (< 5000, see the docs)")
+    p.add_argument("--out", default="runs/training")
+    p.add_argument("--resume", default=None, help="a model .zip to continue from")
+    p.add_argument("--normalize", action=argparse.BooleanOptionalAction, default=None,
+                   help="VecNormalize observations (default: the YAML's normalize)")
+    p.add_argument("--hyperparams", default=None, help="another YAML file")
+    p.add_argument("--eval-freq", type=int, default=2000)
+    p.add_argument("--eval-episodes", type=int, default=5)
+    p.add_argument("--save-freq", type=int, default=10_000)
+    p.add_argument("--no-progress", action="store_true")
+    a = p.parse_args(argv)
+    return train(a.env_id, a.algo, timesteps=a.timesteps, n_envs=a.n_envs, seed=a.seed,
+                 out=a.out, resume=a.resume, normalize=a.normalize,
+                 hyperparams_path=a.hyperparams, eval_freq=a.eval_freq,
+                 eval_episodes=a.eval_episodes, save_freq=a.save_freq,
+                 progress_bar=not a.no_progress)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main(sys.argv[1:])
