@@ -58,6 +58,17 @@ _STAGE_METHOD = {"springs": "_update_springs", "program": "_run_program",
 DIVISION_GAP = 0.05
 
 
+def _number(name: str, value: object, lo: float, hi: float = math.inf, unit: str = ""
+            ) -> float:
+    """``value`` as a float if it is a finite real number in ``[lo, hi]``, else a
+    ``ValueError`` naming ``name`` and the range (bools are refused)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+            math.isfinite(value) and lo <= value <= hi):
+        accepted = f">= {lo:g}" if hi == math.inf else f"in [{lo:g}, {hi:g}]"
+        raise ValueError(f"{name}={value!r}: expected a finite number {accepted}{unit}")
+    return float(value)
+
+
 class PlacementError(ValueError):
     """An initial population cannot be placed as the scene asks."""
 
@@ -447,13 +458,10 @@ class Simulator:
         """
         if self.flow_field is None:
             raise ValueError("this scene has no flow effect")
-        if isinstance(strength, bool) or not isinstance(strength, (int, float)) or not (
-                math.isfinite(strength) and strength >= 0):
-            raise ValueError(f"flow strength={strength!r}: expected a finite number >= 0 "
-                             "(lattice units per minute)")
+        strength = _number("flow strength", strength, 0.0, unit=" (lattice units per minute)")
         p = self.params
-        self.flow_strength = float(strength)
-        self._flow_scale = float(strength) / (p.iterations_per_minute * p.pymunk_steps)
+        self.flow_strength = strength
+        self._flow_scale = strength / (p.iterations_per_minute * p.pymunk_steps)
 
     def _apply_flow(self) -> None:
         """Sample the fluid velocity at every cell (bulk) for this iteration's physics,
@@ -499,24 +507,16 @@ class Simulator:
                 0 <= strain < n):
             raise ValueError(f"strain={strain!r}: expected an integer in [0, {n - 1}]")
         if conjugation is not None:
-            if isinstance(conjugation, bool) or not isinstance(conjugation, (int, float)) \
-                    or not (math.isfinite(conjugation) and conjugation >= 0):
-                raise ValueError(f"conjugation={conjugation!r}: expected a finite number >= 0")
-            self.strain_conjugation[strain] = float(conjugation)
+            self.strain_conjugation[strain] = _number("conjugation", conjugation, 0.0)
         if growth is not None:
-            if isinstance(growth, bool) or not isinstance(growth, (int, float)) or not (
-                    0.0 <= growth <= 1.0):
-                raise ValueError(f"growth={growth!r}: expected a number in [0, 1]")
-            self.strain_growth[strain] = float(growth)
+            self.strain_growth[strain] = _number("growth", growth, 0.0, 1.0)
         self._strain_modulated = bool(np.any(self.strain_conjugation != 1.0)
                                       or np.any(self.strain_growth != 1.0))
 
     # --- mixing event -------------------------------------------------------------
     def schedule_mix(self, minutes: float) -> None:
         """Mix (see :meth:`mix`) when simulated time reaches ``minutes``."""
-        if isinstance(minutes, bool) or not isinstance(minutes, (int, float)) or not (
-                math.isfinite(minutes) and minutes >= 0):
-            raise ValueError(f"mix time={minutes!r}: expected a number of minutes >= 0")
+        minutes = _number("mix time", minutes, 0.0, unit=" (minutes)")
         at = self.params.minutes_to_iterations(minutes)
         if at < self.iteration:
             raise ValueError(f"mix time={minutes:g} min is in the past (now {self.minutes:g})")
