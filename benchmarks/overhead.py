@@ -56,14 +56,11 @@ def colony_scene(cells: int, width: float = 5.0, length: float = 15.0) -> dict:
 
 def bare_space(sim: Simulator) -> pymunk.Space:
     """A separate plain pymunk space with the simulator's bodies, walls and pili."""
-    bare = World(sim.params, sim.scene)
-    pos, ang, vel = sim.world.positions(), sim.world.angles(), sim.world.velocities()
-    for k in range(sim.cells.n):
-        bare.add_cell(float(pos[k, 0]), float(pos[k, 1]), float(ang[k]),
-                      sim.params.length + float(sim.cells.elongation[k]), tuple(vel[k]),
-                      cid=int(sim.cells.id[k]))
-    for a, b in sim.spring_cells:
-        bare.add_pilus(int(sim.row_of_id[a]), int(sim.row_of_id[b]))
+    w = sim.world
+    bare, _ = World.from_rows(sim.params, sim.scene, sim.params.length + sim.cells.elongation,
+                              w.positions(), w.angles(), w.velocities(),
+                              w.angular_velocities(), sim.cells.id,
+                              sim.row_of_id[sim.spring_cells])
     return bare.space
 
 

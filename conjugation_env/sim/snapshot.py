@@ -174,7 +174,6 @@ def rebuild(sim, arrays: Mapping[str, np.ndarray]) -> None:
     """Replace ``sim``'s space with one built from ``arrays`` (rows in order)."""
     from .world import World
 
-    world = World(sim.params, sim.scene)
     p = sim.params
     elong = (np.asarray(arrays["cell_elong_a"], dtype=np.int64)
              + np.asarray(arrays["cell_elong_b"], dtype=np.int64))
@@ -186,28 +185,22 @@ def rebuild(sim, arrays: Mapping[str, np.ndarray]) -> None:
     for name in ("body_position", "body_angle", "body_velocity", "body_angular_velocity"):
         if not np.isfinite(np.asarray(arrays[name], dtype=float)).all():
             raise ValueError(f"{name} holds NaN or infinite values")
-    for k in range(n):
-        world.add_cell(float(pos[k, 0]), float(pos[k, 1]), float(ang[k]),
-                       float(p.length + elong[k]), (float(vel[k, 0]), float(vel[k, 1])),
-                       float(omega[k]), cid=int(sim.cells.id[k]))
-    world.state()
-    sim.world = world
     ids = sim.cells.id
-    size = max(64, sim.ledger.n)
-    sim.row_of_id = np.full(size, -1, dtype=np.int64)
-    sim.row_of_id[ids] = np.arange(n)
-    sim.spring_cells = np.array(arrays["spring_cells"], dtype=np.int64).reshape(-1, 2)
-    sim.spring_remaining = np.asarray(arrays["spring_remaining"], dtype=np.int64).copy()
-    if sim.spring_remaining.shape != (len(sim.spring_cells),) or (
-            sim.spring_remaining < 0).any():
+    row_of_id = np.full(max(64, sim.ledger.n), -1, dtype=np.int64)
+    row_of_id[ids] = np.arange(n)
+    spring_cells = np.array(arrays["spring_cells"], dtype=np.int64).reshape(-1, 2)
+    spring_remaining = np.asarray(arrays["spring_remaining"], dtype=np.int64).copy()
+    if spring_remaining.shape != (len(spring_cells),) or (spring_remaining < 0).any():
         raise ValueError("spring_remaining does not match the pili (one count >= 0 each)")
-    sim._springs = []
-    for a, b in sim.spring_cells:
-        ra, rb = sim.row_of_id[a], sim.row_of_id[b]
-        if ra < 0 or rb < 0:
-            raise ValueError(f"pilus between cells {a} and {b}, not both alive")
-        sim._springs.append(world.add_pilus(int(ra), int(rb)))
+    pili = row_of_id[spring_cells]
+    if (pili < 0).any():
+        a, b = spring_cells[np.flatnonzero((pili < 0).any(axis=1))[0]]
+        raise ValueError(f"pilus between cells {a} and {b}, not both alive")
+    world, springs = World.from_rows(p, sim.scene, p.length + elong, pos, ang, vel, omega,
+                                     ids, pili)
     world.prime_contacts()
+    sim.world, sim.row_of_id, sim._springs = world, row_of_id, springs
+    sim.spring_cells, sim.spring_remaining = spring_cells, spring_remaining
 
 
 def _jsonable(obj: Any) -> Any:

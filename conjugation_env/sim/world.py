@@ -77,6 +77,25 @@ class World:
         self._order_checked = True
         self._sorted: tuple[np.ndarray, np.ndarray] | None = None
 
+    @classmethod
+    def from_rows(cls, params: Parameters, scene: Scene, total_lengths: np.ndarray,
+                  positions: np.ndarray, angles: np.ndarray, velocities: np.ndarray,
+                  angular_velocities: np.ndarray, cell_ids: np.ndarray,
+                  pili: np.ndarray) -> tuple[World, list[pymunk.DampedSpring]]:
+        """A fresh space with one body per row (in order) and a pilus per row pair.
+
+        ``pili`` is ``(k, 2)`` row indices.  Returns the world and its springs.
+        """
+        world = cls(params, scene)
+        for k in range(len(total_lengths)):
+            world.add_cell(float(positions[k, 0]), float(positions[k, 1]), float(angles[k]),
+                           float(total_lengths[k]),
+                           (float(velocities[k, 0]), float(velocities[k, 1])),
+                           float(angular_velocities[k]), cid=int(cell_ids[k]))
+        world.state()
+        springs = [world.add_pilus(int(a), int(b)) for a, b in pili]
+        return world, springs
+
     # --- shapes -----------------------------------------------------------
     def rod_mass(self, total_length: float) -> float:
         """Mass of a rod of tip-to-tip ``total_length`` at the cell density."""
