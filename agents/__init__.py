@@ -8,7 +8,9 @@ action space) and ``reset(seed=None)`` (call it at every episode start).
 name           policy
 ============== ===========================================================
 ``untouched``  never mix; constant nominal flow (the scene's flow_strength)
+``constant:U`` never mix; hold flow U (lattice units/min) throughout
 ``schedule``   the paper's protocol: mix once at 420 min; a fixed flow schedule
+``schedule:M`` the same, mixing at M min
 ``random``     uniform random actions (seeded: ``seed=``)
 ``heuristic``  mix when recipient isolation crosses a threshold; flow rises
                with trap segregation
@@ -21,6 +23,7 @@ SB3 model files are loaded with pickle inside SB3: load only trusted files.
 from __future__ import annotations
 
 from .baselines import (
+    ConstantPolicy,
     HeuristicPolicy,
     Policy,
     RandomPolicy,
@@ -31,5 +34,5 @@ from .baselines import (
 from .registry import BASELINES, make_agent
 from .sb3 import SB3Policy
 
-__all__ = ["Policy", "UntouchedPolicy", "SchedulePolicy", "RandomPolicy", "HeuristicPolicy",
-           "SB3Policy", "isolation_index", "make_agent", "BASELINES"]
+__all__ = ["Policy", "UntouchedPolicy", "ConstantPolicy", "SchedulePolicy", "RandomPolicy",
+           "HeuristicPolicy", "SB3Policy", "isolation_index", "make_agent", "BASELINES"]

@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Policy", "UntouchedPolicy", "SchedulePolicy", "RandomPolicy", "HeuristicPolicy",
-           "isolation_index", "PAPER_MIX_MINUTES"]
+__all__ = ["Policy", "UntouchedPolicy", "ConstantPolicy", "SchedulePolicy", "RandomPolicy",
+           "HeuristicPolicy", "isolation_index", "PAPER_MIX_MINUTES"]
 
 #: The paper's mixing time (Fig. 5): mix once at 420 min, read Y at 560 min.
 PAPER_MIX_MINUTES = 420.0
@@ -80,6 +80,33 @@ class UntouchedPolicy(Policy):
 
     def act(self, observation: Any, info: Mapping[str, Any]) -> Any:
         return self.encode(None, mix=False)
+
+
+class ConstantPolicy(Policy):
+    """Never mix; hold one flow ``flow`` (lattice units/min, 0 to ``max_flow``) throughout.
+
+    ``make_agent("constant:40", env)`` holds u = 40.  Without a flow it is
+    :class:`UntouchedPolicy` (the nominal flow).  The best constant flow is the
+    baseline a flow-control policy must beat (pick it on training seeds).
+    """
+
+    name = "constant"
+
+    def __init__(self, env: Any, flow: float | None = None) -> None:
+        super().__init__(env)
+        if flow is None:
+            flow = self.nominal_flow
+        u = float(flow)
+        if not (np.isfinite(u) and 0.0 <= u <= self.max_flow):
+            raise ValueError(f"flow={flow!r}: expected a flow from 0 to max_flow = "
+                             f"{self.max_flow:g} lattice units/min")
+        if u != self.nominal_flow and not self.controls_flow:
+            raise ValueError(f"flow={flow!r}: action mode {self.action_mode!r} does not "
+                             "control the flow (only the nominal flow can be held)")
+        self.flow = u
+
+    def act(self, observation: Any, info: Mapping[str, Any]) -> Any:
+        return self.encode(self.flow if self.controls_flow else None, mix=False)
 
 
 class SchedulePolicy(Policy):

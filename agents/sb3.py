@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SB3Policy", "ALGOS"]
+__all__ = ["SB3Policy", "ALGOS", "find_vecnormalize"]
 
 #: Algorithm names accepted by ``algo=`` (and by ``make_agent("ppo:PATH")``).
 ALGOS = ("ppo", "dqn", "sac", "a2c", "td3")
@@ -24,13 +24,31 @@ def _algo_class(algo: str):
     return getattr(sb3, name.upper())
 
 
+def find_vecnormalize(model: str | Path) -> Path | None:
+    """The VecNormalize statistics saved with a model file, or None.
+
+    ``training.train`` saves ``vecnormalize.pkl`` beside ``final_model.zip``
+    (one folder up from ``best/best_model.zip``); SB3's CheckpointCallback saves
+    ``PREFIX_vecnormalize_N_steps.pkl`` beside ``PREFIX_N_steps.zip``.
+    """
+    model = Path(model)
+    cands = []
+    stem = model.stem
+    if stem.endswith("_steps"):
+        prefix, _, rest = stem[: -len("_steps")].rpartition("_")
+        if prefix and rest.isdigit():
+            cands.append(model.parent / f"{prefix}_vecnormalize_{rest}_steps.pkl")
+    cands += [model.parent / "vecnormalize.pkl", model.parent.parent / "vecnormalize.pkl"]
+    return next((c for c in cands if c.is_file()), None)
+
+
 class SB3Policy:
     """``act(obs, info)`` = ``model.predict(obs, deterministic=True)`` of a saved SB3 model.
 
     ``path``: a ``.zip`` saved by ``model.save`` (``training.train`` writes
     ``final_model.zip`` and ``best/best_model.zip``).  ``algo``: ppo, dqn, sac...
     ``vecnormalize``: a ``VecNormalize`` statistics file saved at training; by
-    default ``vecnormalize.pkl`` beside the model (or one folder up) is used if
+    default the one saved with the model (:func:`find_vecnormalize`) is used if
     present, so observations are normalised as in training.
 
     **Security:** SB3 model files (and VecNormalize files) are loaded with
@@ -48,11 +66,7 @@ class SB3Policy:
         self.model = _algo_class(self.algo).load(self.path, device=device)
         self.action_space = env.action_space if env is not None else self.model.action_space
         if vecnormalize is None:
-            for cand in (self.path.parent / "vecnormalize.pkl",
-                         self.path.parent.parent / "vecnormalize.pkl"):
-                if cand.is_file():
-                    vecnormalize = cand
-                    break
+            vecnormalize = find_vecnormalize(self.path)
         self.obs_norm = None
         if vecnormalize is not None:
             with open(vecnormalize, "rb") as f:  # trusted files only (see above)

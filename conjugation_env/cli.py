@@ -238,14 +238,19 @@ def train(args: tuple[str, ...]) -> None:
               default=Path("runs/evaluation"), show_default=True)
 @click.option("--env-kwargs", default="{}", show_default=True, help="JSON dict of env kwargs.")
 @click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True)
+@click.option("--references", default="untouched", show_default=True,
+              help="Comma-separated baselines every policy is compared with, paired by seed "
+                   "(e.g. untouched,schedule or untouched,constant:0).")
 def evaluate(env_id: str, policies: str, episodes: int, seed_base: int, out: Path,
-             env_kwargs: str, workers: int) -> None:
-    """Run policies on the same held-out seeds; write episodes, summary table and chart."""
+             env_kwargs: str, workers: int, references: str) -> None:
+    """Run policies on the same held-out seeds; write episodes, summary and paired tables, chart."""
     from .evaluate import evaluate as run_evaluation
 
     names = [p.strip() for p in policies.split(",") if p.strip()]
+    refs = [p.strip() for p in references.split(",") if p.strip()]
     run_evaluation(env_id, names, episodes=episodes, seed_base=seed_base, out=out,
-                   env_kwargs=json.loads(env_kwargs), workers=workers, echo=click.echo)
+                   env_kwargs=json.loads(env_kwargs), workers=workers, references=refs,
+                   echo=click.echo)
 
 
 if __name__ == "__main__":  # pragma: no cover

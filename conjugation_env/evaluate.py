@@ -13,10 +13,17 @@ episode: policy, episode, env seed, simulator seed, final ``Y`` =
 ``info["Y"]`` at the end, return, steps, mixes), ``summary.md`` / ``summary.csv``
 (per policy: n, mean and sd of the final Y, t-based 95 % CI, gain over
 ``untouched`` (absolute and %), one-sided Welch t-test p and Mann-Whitney U p
-for "greater than untouched"; mean and sd of the return), and ``final_Y.png``
-(bars: mean final Y, error bars: 95 % CI, dots: episodes).  ``untouched`` is
-added as the reference if it is not listed.  All files are written atomically.
-``workers=2`` runs the policies in a process pool.
+for "greater than untouched"; mean and sd of the return), ``pairwise.md`` /
+``pairwise.csv`` (each policy against each of ``references``, paired by seed:
+every policy runs the same seeds, and the same seed gives the same trajectory
+until the policies' actions differ, so paired differences are far less noisy
+than the unpaired comparison: mean difference with its t-based 95 % CI, wins /
+ties / losses, one-sided paired t-test p and Wilcoxon signed-rank p for
+"greater than the reference"), and ``final_Y.png`` (bars: mean final Y, error
+bars: 95 % CI, dots: episodes).  ``untouched`` is added as the reference if it
+is not listed; the other ``references`` are added to the policies too.  All
+files are written atomically.  ``workers=2`` runs the policies in a process
+pool.
 
 Policies are :func:`agents.make_agent` names (SB3 model files are pickles:
 trusted files only).
@@ -37,13 +44,15 @@ import numpy as np
 
 from .sim.io import atomic_path, atomic_write_text
 
-__all__ = ["evaluate", "run_episodes", "summarise", "EVAL_SEED_BASE", "REFERENCE",
-           "SUMMARY_COLUMNS"]
+__all__ = ["evaluate", "run_episodes", "summarise", "pairwise", "EVAL_SEED_BASE", "REFERENCE",
+           "SUMMARY_COLUMNS", "PAIRWISE_COLUMNS"]
 
 EVAL_SEED_BASE = 10_000
 REFERENCE = "untouched"
 SUMMARY_COLUMNS = ("policy", "n", "mean_Y", "sd_Y", "ci95_low", "ci95_high", "gain_Y",
                    "gain_pct", "welch_p", "mannwhitney_p", "mean_return", "sd_return")
+PAIRWISE_COLUMNS = ("policy", "reference", "n", "mean_diff", "ci95_low", "ci95_high", "wins",
+                    "ties", "losses", "paired_t_p", "wilcoxon_p")
 EPISODE_COLUMNS = ("policy", "episode", "seed", "sim_seed", "final_Y", "return", "steps",
                    "mixes", "mix_minutes")
 
@@ -116,6 +125,42 @@ def summarise(rows: Sequence[dict[str, Any]], policies: Sequence[str],
     return out
 
 
+def pairwise(rows: Sequence[dict[str, Any]], policies: Sequence[str],
+             references: Sequence[str]) -> list[dict[str, Any]]:
+    """Each policy against each reference, paired by env seed (columns
+    :data:`PAIRWISE_COLUMNS`): d = final Y(policy) - final Y(reference) per seed.
+
+    p-values are one-sided ("policy greater"), None where undefined (fewer than
+    two pairs, or every difference zero).
+    """
+    from scipy import stats
+
+    y = {(r["policy"], r["seed"]): r["final_Y"] for r in rows}
+    out = []
+    for ref in references:
+        for p in policies:
+            if p == ref:
+                continue
+            seeds = sorted(s for (q, s) in y if q == p and (ref, s) in y)
+            d = np.array([y[p, s] - y[ref, s] for s in seeds])
+            n = len(d)
+            mean = float(d.mean()) if n else float("nan")
+            half = 0.0
+            t_p = w_p = None
+            if n > 1:
+                sd = float(d.std(ddof=1))
+                half = float(stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n))
+                if np.any(d != 0):
+                    if sd > 0:
+                        t_p = _finite(stats.ttest_1samp(d, 0.0, alternative="greater").pvalue)
+                    w_p = _finite(stats.wilcoxon(d, alternative="greater").pvalue)
+            out.append({"policy": p, "reference": ref, "n": n, "mean_diff": mean,
+                        "ci95_low": mean - half, "ci95_high": mean + half,
+                        "wins": int((d > 0).sum()), "ties": int((d == 0).sum()),
+                        "losses": int((d < 0).sum()), "paired_t_p": t_p, "wilcoxon_p": w_p})
+    return out
+
+
 def _fmt(v: Any) -> str:
     if v is None:
         return "-"
@@ -135,6 +180,18 @@ def markdown_table(summary: Sequence[dict[str, Any]]) -> str:
                      f"| [{s['ci95_low']:.4f}, {s['ci95_high']:.4f}] | {gain} "
                      f"| {_fmt(s['welch_p'])} | {_fmt(s['mannwhitney_p'])} "
                      f"| {s['mean_return']:.4f} ± {s['sd_return']:.4f} |")
+    return "\n".join(lines) + "\n"
+
+
+def pairwise_table(pairs: Sequence[dict[str, Any]]) -> str:
+    head = ("| policy | vs | n | mean ΔY (paired) | 95 % CI | wins/ties/losses "
+            "| paired t p (>) | Wilcoxon p (>) |")
+    lines = [head, "|" + "---|" * 8]
+    for s in pairs:
+        lines.append(f"| {s['policy']} | {s['reference']} | {s['n']} | {s['mean_diff']:+.4f} "
+                     f"| [{s['ci95_low']:+.4f}, {s['ci95_high']:+.4f}] "
+                     f"| {s['wins']}/{s['ties']}/{s['losses']} | {_fmt(s['paired_t_p'])} "
+                     f"| {_fmt(s['wilcoxon_p'])} |")
     return "\n".join(lines) + "\n"
 
 
@@ -177,11 +234,13 @@ def _plot(path: Path, summary, rows, env_id: str) -> None:
 def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
              seed_base: int = EVAL_SEED_BASE, out: str | Path = "runs/evaluation",
              env_kwargs: dict[str, Any] | None = None, workers: int = 1,
+             references: Sequence[str] = (REFERENCE,),
              echo: Callable[[str], Any] | None = print) -> dict[str, Any]:
-    """Run, summarise and write; return ``{"episodes": rows, "summary": rows, ...}``."""
-    policies = list(dict.fromkeys(policies))
-    if REFERENCE not in policies:
-        policies.insert(0, REFERENCE)
+    """Run, summarise and write; return ``{"episodes": rows, "summary": rows,
+    "pairwise": rows, ...}``.  ``references``: the baselines every policy is
+    compared with, paired by seed (``untouched`` always among them)."""
+    references = list(dict.fromkeys([REFERENCE, *references]))
+    policies = list(dict.fromkeys([*references, *policies]))
     seeds = [seed_base + i for i in range(episodes)]
     if workers > 1:
         with ProcessPoolExecutor(min(workers, len(policies))) as pool:
@@ -190,17 +249,25 @@ def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
     else:
         rows = [r for p in policies for r in run_episodes(env_id, p, seeds, env_kwargs)]
     summary = summarise(rows, policies)
+    pairs = pairwise(rows, policies, references)
     out = Path(out)
     table = markdown_table(summary)
+    ptable = pairwise_table(pairs)
     atomic_write_text(out / "episodes.csv", _csv_text(rows, EPISODE_COLUMNS))
     atomic_write_text(out / "summary.csv", _csv_text(summary, SUMMARY_COLUMNS))
     atomic_write_text(out / "summary.md", f"# {env_id}: final Y on seeds {seeds[0]}.."
                       f"{seeds[-1]}\n\n" + table)
+    atomic_write_text(out / "pairwise.csv", _csv_text(pairs, PAIRWISE_COLUMNS))
+    atomic_write_text(out / "pairwise.md", f"# {env_id}: paired final-Y differences on seeds "
+                      f"{seeds[0]}..{seeds[-1]}\n\n" + ptable)
     result = {"env_id": env_id, "env_kwargs": env_kwargs or {}, "seeds": seeds,
-              "policies": policies, "episodes": rows, "summary": summary}
+              "policies": policies, "references": references, "episodes": rows,
+              "summary": summary, "pairwise": pairs}
     atomic_write_text(out / "results.json", json.dumps(result, indent=2) + "\n")
     _plot(out / "final_Y.png", summary, rows, env_id)
     if echo is not None:
         echo(table.rstrip())
+        echo("")
+        echo(ptable.rstrip())
         echo(f"-> {out}/")
     return result

@@ -123,3 +123,28 @@ def test_unknown_agent():
     with pytest.raises(ValueError, match="unknown agent"):
         make_agent("nope", env)
     env.close()
+
+
+def test_constant_and_schedule_specs():
+    from agents import ConstantPolicy, SchedulePolicy, make_agent
+
+    env = _env("conjugation_env/Flow-v0")
+    agent = make_agent("constant:20", env)
+    assert isinstance(agent, ConstantPolicy)
+    a = agent.act(None, {"minutes": 50.0})
+    assert (a[0] + 1) / 2 * env.unwrapped.max_flow == pytest.approx(20.0, rel=1e-5)
+    assert make_agent("constant:0", env).act(None, {})[0] == -1.0  # the flow stopped
+    for bad in ("constant:-1", f"constant:{env.unwrapped.max_flow + 1}", "constant:nan"):
+        with pytest.raises(ValueError, match="flow=.*max_flow"):
+            make_agent(bad, env)
+    with pytest.raises(ValueError, match="expected constant:NUMBER"):
+        make_agent("constant:fast", env)
+    env.close()
+    env = _env("conjugation_env/Mixing-v0")
+    sched = make_agent("schedule:15", env)
+    assert isinstance(sched, SchedulePolicy) and sched.mix_minutes == 15.0
+    actions, info = _episode(env, sched)
+    assert actions.count(1) == 1 and info["mixes_used"] == 1
+    with pytest.raises(ValueError, match="does not control the flow"):
+        make_agent("constant:5", env)
+    env.close()

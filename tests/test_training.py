@@ -57,6 +57,10 @@ def test_train_save_load_evaluate(tmp_path):
     assert json.loads((out / "results.json").read_text())["seeds"] == [10_000, 10_001]
     assert "| untouched | 2 |" in (out / "summary.md").read_text()
     assert (out / "final_Y.png").stat().st_size > 0
+    pairs = res["pairwise"]
+    assert [(p["policy"], p["reference"]) for p in pairs] == [(f"ppo:{path}", "untouched")]
+    assert pairs[0]["wins"] + pairs[0]["ties"] + pairs[0]["losses"] == 2
+    assert "| untouched | 2 |" in (out / "pairwise.md").read_text()
 
 
 def test_cli_evaluate_and_train_help(tmp_path):
@@ -68,5 +72,80 @@ def test_cli_evaluate_and_train_help(tmp_path):
                                   "--out", str(tmp_path), "--env-kwargs", json.dumps(KW)])
     assert r.exit_code == 0, r.output
     assert "| schedule | 2 |" in r.output and "| untouched | 2 |" in r.output
+    # paired comparison against a second reference, on the same seeds
+    r = CliRunner().invoke(main, ["evaluate", ENV, "--policies", "schedule:15", "--episodes",
+                                  "3", "--references", "untouched,schedule", "--out",
+                                  str(tmp_path / "p"), "--env-kwargs", json.dumps(KW)])
+    assert r.exit_code == 0, r.output
+    with open(tmp_path / "p" / "pairwise.csv") as f:
+        pairs = list(csv.DictReader(f))
+    assert {(p["policy"], p["reference"]) for p in pairs} == {
+        ("schedule", "untouched"), ("schedule:15", "untouched"), ("untouched", "schedule"),
+        ("schedule:15", "schedule")}
+    for p in pairs:
+        assert int(p["wins"]) + int(p["ties"]) + int(p["losses"]) == 3
+        lo, mean, hi = float(p["ci95_low"]), float(p["mean_diff"]), float(p["ci95_high"])
+        assert lo <= mean <= hi
     r = CliRunner().invoke(main, ["train", "--help"])  # forwarded to training.train's argparse
     assert r.exit_code == 0 and "--algo" in r.output, r.output
+
+
+def test_resume_from_checkpoint_with_normalize(tmp_path):
+    """--resume from a checkpoint picks up the VecNormalize statistics saved with it."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.sb3 import find_vecnormalize
+    from training.train import train
+
+    torch.set_num_threads(1)
+    hp = {"policy": "MlpPolicy", "n_steps": 32, "batch_size": 32, "n_epochs": 1,
+          "env_kwargs": KW}
+    common = dict(hyperparams=hp, n_envs=1, normalize=True, eval_freq=10_000, eval_episodes=1,
+                  save_freq=64, progress_bar=False, verbose=0, echo=lambda s: None)
+    first = train(ENV, "ppo", timesteps=64, seed=2, out=tmp_path / "a", **common)
+    ckpt = first.parent / "checkpoints" / "ppo_64_steps.zip"
+    assert ckpt.is_file()
+    assert find_vecnormalize(ckpt) == ckpt.parent / "ppo_vecnormalize_64_steps.pkl"
+    assert find_vecnormalize(first) == first.parent / "vecnormalize.pkl"
+    resumed = train(ENV, "ppo", timesteps=64, seed=2, out=tmp_path / "b", resume=ckpt, **common)
+    assert PPO.load(resumed, device="cpu").num_timesteps >= 128  # continued, not restarted
+    (ckpt.parent / "ppo_vecnormalize_64_steps.pkl").unlink()
+    (first.parent / "vecnormalize.pkl").unlink()
+    with pytest.raises(FileNotFoundError, match="no VecNormalize statistics"):
+        train(ENV, "ppo", timesteps=64, seed=2, out=tmp_path / "c", resume=ckpt, **common)
+    with pytest.raises(FileNotFoundError, match="no such model file"):
+        train(ENV, "ppo", timesteps=64, seed=2, out=tmp_path / "c", resume=tmp_path / "x.zip",
+              **common)
+
+
+def test_train_strains_shared_policy_and_evaluate(tmp_path):
+    """The multi-agent script: one PPO policy for every strain, saved and evaluated."""
+    pytest.importorskip("supersuit")
+    from click.testing import CliRunner
+
+    from conjugation_env.cli import main
+
+    hp = {"policy": "MlpPolicy", "n_steps": 8, "batch_size": 16, "n_epochs": 1,
+          "policy_kwargs": {"net_arch": [16, 16]},
+          "env_kwargs": {"scene": "plain", "start_minutes": 10.0, "end_minutes": 40.0,
+                         "decision_minutes": 10.0, "grid_shape": 4}}
+    hp_file = tmp_path / "hp.yml"
+    import yaml
+
+    hp_file.write_text(yaml.safe_dump({"conjugation_env/strains_v0": hp}))
+    r = CliRunner().invoke(main, ["train", "strains_v0", "--timesteps", "48", "--hyperparams",
+                                  str(hp_file), "--out", str(tmp_path), "--eval-episodes", "2",
+                                  "--no-progress"])
+    assert r.exit_code == 0, r.output
+    run = tmp_path / "strains_v0" / "ppo_seed0"
+    assert (run / "final_model.zip").is_file()
+    ev = json.loads((run / "evaluation.json").read_text())
+    assert ev["seeds"] == [10_000, 10_001]
+    assert len(ev["final_Y_trained"]) == len(ev["final_Y_untouched"]) == 2
+    assert all(0.0 <= y <= 1.0 for y in ev["final_Y_trained"] + ev["final_Y_untouched"])
+    assert json.loads((run / "config.json").read_text())["n_agents"] == 2  # plain: 2 strains
+    assert "| shared PPO | 2 |" in (run / "evaluation.md").read_text()
+    r = CliRunner().invoke(main, ["train", "strains_v0", "--seed", "10000", "--hyperparams",
+                                  str(hp_file), "--out", str(tmp_path)])
+    assert r.exit_code != 0 and "training seeds must be in" in str(r.exception)

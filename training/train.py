@@ -2,9 +2,11 @@
 
 ::
 
-    python -m training.train conjugation_env/Mixing-v0 --algo ppo --timesteps 200000 \\
+    python -m training.train conjugation_env/Mixing-v0 --algo ppo --timesteps 24000 \\
         --n-envs 2 --seed 0 --out runs/training
     conjugation-env train conjugation_env/Mixing-v0 --algo ppo ...   # the same
+    conjugation-env train strains_v0 --timesteps 30000   # PettingZoo, shared policy
+                                                         # (training/train_strains.py)
 
 Hyperparameters: ``training/hyperparams/{algo}.yml`` keyed by env id (RL
 Baselines3 Zoo layout); per env: ``n_envs``, ``n_timesteps``, ``policy``,
@@ -80,8 +82,13 @@ def train(env_id: str, algo: str = "ppo", *, timesteps: int | None = None,
           resume: str | Path | None = None, normalize: bool | None = None,
           hyperparams: dict[str, Any] | None = None, hyperparams_path: str | Path | None = None,
           eval_freq: int = 2000, eval_episodes: int = 5, save_freq: int = 10_000,
-          progress_bar: bool = True, verbose: int = 1, echo=print) -> Path:
+          progress_bar: bool = True, verbose: int = 1, torch_threads: int | None = 1,
+          echo=print) -> Path:
     """Train and save; return the path of ``final_model.zip``.
+
+    ``torch_threads``: torch's intra-op threads in this process (default 1: the
+    networks are small, and more threads only spin against the env processes;
+    None leaves torch's default).
 
     ``hyperparams`` replaces the YAML entry when given (tests use it).
     ``eval_freq`` / ``save_freq`` are in total env steps (over all envs).
@@ -90,8 +97,12 @@ def train(env_id: str, algo: str = "ppo", *, timesteps: int | None = None,
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.sb3 import _algo_class
+    from agents.sb3 import _algo_class, find_vecnormalize
 
+    if torch_threads is not None:
+        import torch
+
+        torch.set_num_threads(int(torch_threads))
     algo = algo.lower()
     hp = dict(hyperparams) if hyperparams is not None else load_hyperparams(
         algo, env_id, hyperparams_path)
@@ -114,10 +125,18 @@ def train(env_id: str, algo: str = "ppo", *, timesteps: int | None = None,
     venv = _vec_env(env_id, env_kwargs, n_envs, seed)
     eval_env = _vec_env(env_id, env_kwargs, 1, eval_seed)
     vecnorm_path = run_dir / "vecnormalize.pkl"
+    if resume and not Path(resume).is_file():
+        raise FileNotFoundError(f"resume={str(resume)!r}: no such model file")
     if normalize:
-        old = Path(resume).parent / "vecnormalize.pkl" if resume else None
-        if old is not None and old.is_file():
-            venv = VecNormalize.load(str(old), venv)
+        if resume:
+            old = find_vecnormalize(resume)
+            if old is None:
+                raise FileNotFoundError(
+                    f"resume={str(resume)!r} with normalize: no VecNormalize statistics saved "
+                    "with it (vecnormalize.pkl beside it, or PREFIX_vecnormalize_N_steps.pkl "
+                    "beside a checkpoint); fresh statistics would not match the model")
+            echo(f"observation statistics from {old}")
+            venv = VecNormalize.load(str(old), venv)  # pickle: trusted files only
         else:
             venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
         eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
@@ -168,6 +187,11 @@ def train(env_id: str, algo: str = "ppo", *, timesteps: int | None = None,
 
 
 def main(argv: list[str] | None = None) -> Path:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ("strains_v0", "conjugation_env/strains_v0"):
+        from .train_strains import main as strains_main  # the PettingZoo env: shared policy
+
+        return strains_main(argv[1:])
     p = argparse.ArgumentParser(prog="python -m training.train", description=__doc__.split("\n")[0])
     p.add_argument("env_id")
     p.add_argument("--algo", default="ppo", choices=["ppo", "dqn", "sac"])
@@ -183,12 +207,15 @@ def main(argv: list[str] | None = None) -> Path:
     p.add_argument("--eval-episodes", type=int, default=5)
     p.add_argument("--save-freq", type=int, default=10_000)
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--torch-threads", type=int, default=1,
+                   help="torch threads in the learner process (0: torch's default)")
     a = p.parse_args(argv)
     return train(a.env_id, a.algo, timesteps=a.timesteps, n_envs=a.n_envs, seed=a.seed,
                  out=a.out, resume=a.resume, normalize=a.normalize,
                  hyperparams_path=a.hyperparams, eval_freq=a.eval_freq,
                  eval_episodes=a.eval_episodes, save_freq=a.save_freq,
-                 progress_bar=not a.no_progress)
+                 progress_bar=not a.no_progress,
+                 torch_threads=a.torch_threads if a.torch_threads > 0 else None)
 
 
 if __name__ == "__main__":  # pragma: no cover

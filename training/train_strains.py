@@ -1,0 +1,218 @@
+"""Train one shared PPO policy for every strain of the PettingZoo ``strains_v0`` env.
+
+::
+
+    python -m training.train_strains --timesteps 30000 --seed 0 --out runs/training
+    conjugation-env train strains_v0 --timesteps 30000 ...      # the same
+
+**Parameter sharing.**  Every strain's agent acts with the same network: the
+parallel env is wrapped by :func:`conjugation_env.strains_v0.black_death` (dead
+strains get zero observations until the episode ends), turned into a vector
+env with one slot per agent by SuperSuit (``pettingzoo_env_to_vec_env_v1``),
+and ``n_envs`` copies of it are concatenated (``concat_vec_envs_v1``) for SB3.
+The agent's own scalars (its index, donor or recipient strain, its plasmid
+fraction) tell the shared network whose cells it drives.  One env step is
+therefore ``n_agents`` SB3 timesteps (traps: 6).
+
+Hyperparameters: the ``conjugation_env/strains_v0`` entry of
+``training/hyperparams/ppo.yml`` (``env_kwargs`` go to
+``strains_v0.parallel_env``; ``flat_obs`` is forced on, SuperSuit's vector
+envs need Box observations).  Outputs under ``OUT/strains_v0/ppo_seed<S>/``:
+``final_model.zip``, ``checkpoints/``, ``config.json``, TensorBoard logs in
+``tb/`` (when tensorboard is installed), and ``evaluation.json`` /
+``evaluation.md``: the final colony Y of the shared policy against the model's
+own behaviour (every strain at effort 1, growth 1) on held-out seeds
+(>= 10 000, paired by seed).  Training seeds the env with ``seed`` (< 10 000).
+
+SB3 model files are pickles: load only trusted files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .train import TRAIN_SEED_LIMIT, load_hyperparams
+
+__all__ = ["train_strains", "evaluate_strains", "main", "ENV_ID"]
+
+ENV_ID = "conjugation_env/strains_v0"
+#: YAML keys that are not PPO's constructor kwargs.
+_SCRIPT_KEYS = ("n_envs", "n_timesteps", "policy", "env_kwargs", "normalize")
+
+
+def _parallel_env(env_kwargs: dict[str, Any]):
+    from conjugation_env import strains_v0
+
+    return strains_v0.parallel_env(**{**env_kwargs, "flat_obs": True})
+
+
+def _vec_env(env_kwargs: dict[str, Any], n_envs: int, seed: int):
+    import supersuit as ss
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from conjugation_env import strains_v0
+
+    par = _parallel_env(env_kwargs)
+    par.reset(seed=seed)  # SuperSuit's vector env has no seed(): seed the env's generator here
+    vec = ss.pettingzoo_env_to_vec_env_v1(strains_v0.black_death(par))
+    vec = ss.concat_vec_envs_v1(vec, n_envs, num_cpus=0, base_class="stable_baselines3")
+    return VecMonitor(vec)
+
+
+def model_action(par_env: Any) -> np.ndarray:
+    """The action that reproduces the model itself: effort 1, growth 1."""
+    max_effort = float(par_env.max_effort)
+    return np.array([2.0 / max_effort - 1.0, 1.0], dtype=np.float32)
+
+
+def _episode(par_env: Any, seed: int, act: Callable[[str, np.ndarray], np.ndarray]) -> dict:
+    obs, _ = par_env.reset(seed=seed)
+    returns = dict.fromkeys(par_env.possible_agents, 0.0)
+    infos: dict[str, Any] = {}
+    while par_env.agents:
+        actions = {a: act(a, obs[a]) for a in par_env.agents}
+        obs, rewards, _, _, infos = par_env.step(actions)
+        for a, r in rewards.items():
+            returns[a] += float(r)
+    return {"final_Y": float(par_env.sim.Y), "returns": returns}
+
+
+def evaluate_strains(model_path: str | Path, *, episodes: int = 15, seed_base: int = 10_000,
+                     env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Final Y of the shared policy and of the model's own behaviour, paired by seed."""
+    from scipy import stats
+    from stable_baselines3 import PPO
+
+    model = PPO.load(model_path, device="cpu")
+    par = _parallel_env(dict(env_kwargs or {}))
+    base = model_action(par)
+    seeds = [seed_base + i for i in range(episodes)]
+    trained = [_episode(par, s, lambda a, o: model.predict(o, deterministic=True)[0])
+               for s in seeds]
+    untouched = [_episode(par, s, lambda a, o: base) for s in seeds]
+    par.close()
+    yt = np.array([e["final_Y"] for e in trained])
+    yu = np.array([e["final_Y"] for e in untouched])
+    d = yt - yu
+    n = len(d)
+    half = float(stats.t.ppf(0.975, n - 1) * d.std(ddof=1) / math.sqrt(n)) if n > 1 else 0.0
+    wilcoxon = (float(stats.wilcoxon(d, alternative="greater").pvalue)
+                if n > 1 and np.any(d != 0) else None)
+    return {"seeds": seeds, "final_Y_trained": yt.tolist(), "final_Y_untouched": yu.tolist(),
+            "mean_trained": float(yt.mean()), "mean_untouched": float(yu.mean()),
+            "mean_diff": float(d.mean()), "ci95": [float(d.mean()) - half,
+                                                   float(d.mean()) + half],
+            "wins": int((d > 0).sum()), "losses": int((d < 0).sum()),
+            "wilcoxon_p": wilcoxon,
+            "returns_trained": [e["returns"] for e in trained]}
+
+
+def _markdown(ev: dict[str, Any]) -> str:
+    p = ev["wilcoxon_p"]
+    return ("| policy | n | final Y mean | paired ΔY vs model | 95 % CI | wins/losses "
+            "| Wilcoxon p (>) |\n|---|---|---|---|---|---|---|\n"
+            f"| model (effort 1, growth 1) | {len(ev['seeds'])} | {ev['mean_untouched']:.4f} "
+            "| - | - | - | - |\n"
+            f"| shared PPO | {len(ev['seeds'])} | {ev['mean_trained']:.4f} "
+            f"| {ev['mean_diff']:+.4f} | [{ev['ci95'][0]:+.4f}, {ev['ci95'][1]:+.4f}] "
+            f"| {ev['wins']}/{ev['losses']} | {'-' if p is None else f'{p:.3g}'} |\n")
+
+
+def train_strains(*, timesteps: int | None = None, n_envs: int | None = None, seed: int = 0,
+                  out: str | Path = "runs/training", hyperparams: dict[str, Any] | None = None,
+                  hyperparams_path: str | Path | None = None, save_freq: int = 10_000,
+                  eval_episodes: int = 15, eval_seed_base: int = 10_000,
+                  progress_bar: bool = True, verbose: int = 1, torch_threads: int | None = 1,
+                  echo: Callable[[str], Any] = print) -> Path:
+    """Train the shared policy, save it, evaluate it; return ``final_model.zip``'s path.
+
+    ``timesteps`` are SB3 timesteps (agent steps: env steps x agents);
+    ``save_freq`` likewise.  ``eval_episodes=0`` skips the evaluation.
+    """
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import CheckpointCallback
+    from stable_baselines3.common.utils import set_random_seed
+
+    from conjugation_env.sim.io import atomic_write_text
+
+    if torch_threads is not None:
+        import torch
+
+        torch.set_num_threads(int(torch_threads))
+    hp = dict(hyperparams) if hyperparams is not None else load_hyperparams(
+        "ppo", ENV_ID, hyperparams_path)
+    n_envs = int(n_envs if n_envs is not None else hp.get("n_envs", 1))
+    timesteps = int(timesteps if timesteps is not None else hp.get("n_timesteps", 30_000))
+    if not 0 <= seed < TRAIN_SEED_LIMIT:
+        raise ValueError(f"seed={seed}: training seeds must be in [0, {TRAIN_SEED_LIMIT}) "
+                         f"(evaluation seeds start at {TRAIN_SEED_LIMIT})")
+    if eval_episodes and eval_seed_base < TRAIN_SEED_LIMIT:
+        raise ValueError(f"eval_seed_base={eval_seed_base}: held-out seeds start at "
+                         f"{TRAIN_SEED_LIMIT}")
+    env_kwargs = dict(hp.get("env_kwargs") or {})
+    algo_kwargs = {k: v for k, v in hp.items() if k not in _SCRIPT_KEYS}
+    run_dir = Path(out) / "strains_v0" / f"ppo_seed{seed}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    set_random_seed(seed)
+    vec = _vec_env(env_kwargs, n_envs, seed)
+    tb_dir = str(run_dir / "tb") if importlib.util.find_spec("tensorboard") else None
+    if tb_dir is None:
+        echo("tensorboard is not installed: no TensorBoard logs (pip install tensorboard)")
+    if progress_bar and importlib.util.find_spec("rich") is None:
+        echo("the progress bar needs tqdm and rich: disabled (pip install tqdm rich)")
+        progress_bar = False
+    model = PPO(hp.get("policy", "MlpPolicy"), vec, verbose=verbose, device="cpu",
+                tensorboard_log=tb_dir, **algo_kwargs)
+    config = {"env_id": ENV_ID, "algo": "ppo", "seed": seed, "n_envs": n_envs,
+              "n_agents": vec.num_envs // n_envs, "timesteps": timesteps,
+              "env_kwargs": env_kwargs, "algo_kwargs": algo_kwargs}
+    atomic_write_text(run_dir / "config.json", json.dumps(config, indent=2, default=str) + "\n")
+    ckpt = CheckpointCallback(save_freq=max(1, save_freq // vec.num_envs),
+                              save_path=str(run_dir / "checkpoints"), name_prefix="ppo")
+    model.learn(total_timesteps=timesteps, callback=ckpt, progress_bar=progress_bar,
+                tb_log_name="ppo")
+    final = run_dir / "final_model.zip"
+    model.save(final)
+    vec.close()
+    echo(f"saved {final}")
+    if eval_episodes:
+        ev = evaluate_strains(final, episodes=eval_episodes, seed_base=eval_seed_base,
+                              env_kwargs=env_kwargs)
+        atomic_write_text(run_dir / "evaluation.json", json.dumps(ev, indent=2) + "\n")
+        table = _markdown(ev)
+        atomic_write_text(run_dir / "evaluation.md", table)
+        echo(table.rstrip())
+    return final
+
+
+def main(argv: Sequence[str] | None = None) -> Path:
+    p = argparse.ArgumentParser(prog="python -m training.train_strains",
+                                description=__doc__.split("\n")[0])
+    p.add_argument("--timesteps", type=int, default=None,
+                   help="SB3 timesteps (env steps x agents); default: the YAML's n_timesteps")
+    p.add_argument("--n-envs", type=int, default=None, help="default: the YAML's n_envs")
+    p.add_argument("--seed", type=int, default=0, help="training seed (< 10000)")
+    p.add_argument("--out", default="runs/training")
+    p.add_argument("--hyperparams", default=None, help="another YAML file")
+    p.add_argument("--save-freq", type=int, default=10_000)
+    p.add_argument("--eval-episodes", type=int, default=15, help="0: no evaluation")
+    p.add_argument("--eval-seed-base", type=int, default=10_000)
+    p.add_argument("--no-progress", action="store_true")
+    a = p.parse_args(argv)
+    return train_strains(timesteps=a.timesteps, n_envs=a.n_envs, seed=a.seed, out=a.out,
+                         hyperparams_path=a.hyperparams, save_freq=a.save_freq,
+                         eval_episodes=a.eval_episodes, eval_seed_base=a.eval_seed_base,
+                         progress_bar=not a.no_progress)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main(sys.argv[1:])
