@@ -10,8 +10,11 @@ wash-out), then, side by side in one process, times
   and contacts (rebuilt from the simulator's state before each round, with
   the same solver settings),
 
-in alternating rounds, and prints the ratio of the medians as its last line,
-``ratio=X``.
+in alternating rounds of one growth cycle (``growth_speed`` iterations, so each
+round holds one growth tick with its divisions), and prints the ratio of the
+medians as its last line, ``ratio=X``.  Times are this thread's CPU time by
+default (``--clock wall`` for elapsed time): on a shared machine the wall clock
+also counts the time other processes held the core.
 
     python benchmarks/overhead.py --cells 2000
 """
@@ -64,28 +67,45 @@ def bare_space(sim: Simulator) -> pymunk.Space:
     return bare.space
 
 
-def measure(cells: int, rounds: int, steps: int, seed: int = 0) -> dict:
-    sim = Simulator(scene_from_mapping(colony_scene(cells)), seed=seed)
-    sim.run(20)  # settle the lattice, fill the contact caches
+def measure(cells: int, rounds: int, steps: int | None = None, seed: int = 0,
+            clock: str = "cpu", params: dict | None = None) -> dict:
+    """Median iteration and bare-step times (ms) over ``rounds`` side-by-side rounds.
+
+    ``steps`` iterations are timed per round (default ``growth_speed``: one whole
+    growth cycle, so each round holds exactly one growth tick and its divisions).
+    ``clock`` "cpu" times this thread's CPU (robust on a shared machine), "wall"
+    the elapsed time.
+    """
+    mapping = colony_scene(cells)
+    mapping["parameters"].update(params or {})
+    sim = Simulator(scene_from_mapping(mapping), seed=seed)
+    steps = steps or sim.params.growth_speed
+    sim.run(2 * sim.params.growth_speed)  # two growth ticks: the lattice now touches
     dt = sim.params.pymunk_steps
+    tick = time.thread_time if clock == "cpu" else time.perf_counter
     t_sim, t_bare = [], []
+    for k in sim.timings:
+        sim.timings[k] = 0.0
     for _ in range(rounds):
         space = bare_space(sim)
         for _ in range(5):  # warm its contact cache as the simulator's is
             space.step(dt)
             sim.step()
-        t0 = time.perf_counter()
+        t0 = tick()
         for _ in range(steps):
             space.step(dt)
-        t_bare.append((time.perf_counter() - t0) / steps)
-        t0 = time.perf_counter()
+        t_bare.append((tick() - t0) / steps)
+        t0 = tick()
         for _ in range(steps):
             sim.step()
-        t_sim.append((time.perf_counter() - t0) / steps)
+        t_sim.append((tick() - t0) / steps)
+        del space
     s, b = statistics.median(t_sim), statistics.median(t_bare)
+    ratios = sorted(a / c for a, c in zip(t_sim, t_bare, strict=True))
     stages = sim.timing_report()
     total = sum(stages.values())
     return {"cells": sim.cells.n, "sim_ms": 1e3 * s, "bare_ms": 1e3 * b, "ratio": s / b,
+            "ratio_lo": ratios[0], "ratio_hi": ratios[-1],
             "shares": {k: v / total for k, v in stages.items()}}
 
 
@@ -93,14 +113,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cells", type=int, nargs="+", default=[2000])
     ap.add_argument("--rounds", type=int, default=5)
-    ap.add_argument("--steps", type=int, default=20, help="iterations timed per round")
+    ap.add_argument("--steps", type=int, default=None,
+                    help="iterations timed per round (default: growth_speed, one cycle)")
+    ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
+                    help="thread CPU time (default; robust on a shared machine) or wall time")
     args = ap.parse_args()
     ratio = float("nan")
     for n in args.cells:
-        r = measure(n, args.rounds, args.steps)
+        r = measure(n, args.rounds, args.steps, clock=args.clock)
         shares = "  ".join(f"{k} {100 * v:.0f}%" for k, v in r["shares"].items())
         print(f"cells={r['cells']:5d}  iteration {r['sim_ms']:.3f} ms  bare step "
-              f"{r['bare_ms']:.3f} ms  ratio {r['ratio']:.3f}   [{shares}]", flush=True)
+              f"{r['bare_ms']:.3f} ms  ratio {r['ratio']:.3f} (rounds {r['ratio_lo']:.3f}-"
+              f"{r['ratio_hi']:.3f})   [{shares}]", flush=True)
         ratio = r["ratio"]
     print(f"ratio={ratio:.3f}")
 

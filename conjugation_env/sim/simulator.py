@@ -116,6 +116,8 @@ class Simulator:
             s for s in STAGES if s == "physics"
             or (STAGE_EFFECT[s] in self.effects
                 and (s != "program" or self.program is not None)))
+        self._stage_methods = tuple((s, getattr(self, _STAGE_METHOD[s]))
+                                    for s in self.active_stages)
         # pili: one entry per active spring
         self._springs: list[pymunk.DampedSpring] = []
         self.spring_cells = np.zeros((0, 2), dtype=np.int64)  # cell ids
@@ -124,6 +126,10 @@ class Simulator:
         #: Cumulative number of conjugation events (new transconjugants).
         self.conjugations = 0
         self._boundaries = self._open_boundaries()
+        #: (coordinate, sign, limit) of each open stretch's margin line, as floats
+        self._margin_lines = tuple(zip(self._boundaries[0].tolist(),
+                                       self._boundaries[1].tolist(),
+                                       self._boundaries[2].tolist(), strict=True))
         self._window = np.array([scene.width, scene.height])
         #: The scene's steady Stokes flow for unit strength (None without ``flow``).
         self.flow_field = None
@@ -134,6 +140,9 @@ class Simulator:
             self.flow_field = FlowField.for_scene(scene, self.params.flow_grid)
             self.set_flow_strength(self.params.flow_strength)
         self._substeps_now = self.params.substeps
+        #: Whether the division stage must test every row this iteration even off a
+        #: growth tick (set at start and whenever a pilus is removed).
+        self._division_due = True
         #: Substeps needed while a pilus exists: Chipmunk applies a spring's force
         #: explicitly, stable only while stiffness < m_red*(2/h)**2 (h the substep,
         #: m_red the reduced mass of two birth-length cells); with a safety factor
@@ -178,8 +187,8 @@ class Simulator:
         t = time.perf_counter
         timings = self.timings
         t0 = t()
-        for name in self.active_stages:
-            getattr(self, _STAGE_METHOD[name])()
+        for name, method in self._stage_methods:
+            method()
             t1 = t()
             timings[name] += t1 - t0
             t0 = t1
@@ -233,6 +242,7 @@ class Simulator:
             self._remove_springs(done)
 
     def _remove_springs(self, idx: np.ndarray) -> None:
+        self._division_due = True  # a freed full-length cell may divide now
         conj = self.cells.conjugating
         for k in idx:
             self.world.space.remove(self._springs[k])
@@ -258,6 +268,12 @@ class Simulator:
     def _divide(self) -> None:
         """Split every full-length, non-conjugating cell into two birth-length daughters."""
         cells, p = self.cells, self.params
+        # a cell becomes ready only when it grows (the elongation stage of the
+        # previous iteration, at a growth tick) or when its pilus goes: otherwise the
+        # test over every row cannot find anyone new
+        if not self._division_due and self.iteration % p.growth_speed != 0:
+            return
+        self._division_due = False
         ready = np.flatnonzero((cells.elongation >= p.length) & ~cells.conjugating)
         if len(ready) == 0:
             return
@@ -338,11 +354,14 @@ class Simulator:
     def _conjugate(self) -> None:
         """One Bernoulli trial per eligible cell; successes pick a touching mate."""
         cells, p = self.cells, self.params
-        may_donate = cells.role == DONOR
-        if p.transconjugants_donate:
-            may_donate = may_donate | (cells.role == TRANSCONJUGANT)
-        eligible = np.flatnonzero(cells.plasmid & ~cells.conjugating & may_donate
-                                  & (cells.elongation > p.cell_infancy * p.length))
+        # free plasmid carriers first (few in most scenes), then the other tests on them
+        eligible = np.flatnonzero(cells.plasmid & ~cells.conjugating)
+        if len(eligible) == 0:
+            return
+        role = cells.role[eligible]
+        may = (cells.elong_a[eligible] + cells.elong_b[eligible]) > p.cell_infancy * p.length
+        may &= (role != RECIPIENT) if p.transconjugants_donate else (role == DONOR)
+        eligible = eligible[may]
         if len(eligible) == 0:
             return
         role, partner = cells.role[eligible], cells.partner[eligible]
@@ -396,9 +415,19 @@ class Simulator:
         and every cell already outside the window (breaking its pilus)."""
         if self.cells.n == 0:
             return
-        xy = self.world.positions()
         coord, sign, limit, along, lo, hi = self._boundaries
         if len(coord) == 0:
+            return
+        xy = self.world.positions()
+        # fast path: the colony's bounding box is inside every margin line and the
+        # window, so nobody leaves (two reductions instead of a test per cell and
+        # stretch: the common case, and the whole cost of a small scene)
+        x, y = xy[:, 0], xy[:, 1]  # 1-d reductions: numpy reduces (n, 2) slowly
+        low, high = (float(x.min()), float(y.min())), (float(x.max()), float(y.max()))
+        if (low[0] >= 0.0 and low[1] >= 0.0 and high[0] <= self._window[0]
+                and high[1] <= self._window[1]
+                and not any((high[c] if s > 0 else -low[c]) > m
+                            for c, s, m in self._margin_lines)):
             return
         # one column per open stretch: beyond its margin line, and within the stretch
         a = xy[:, along]
