@@ -38,11 +38,15 @@ flow (the ``traps`` scene's steady Stokes flow)
     points on a regular 5-unit lattice over the domain.  The time is the solve
     (once per geometry, then cached), not a per-iteration cost.
 
+Times are this process's CPU time (``time.process_time``: on a shared machine
+the wall clock also counts other processes' turns), in the column ``wall_s``
+for the physics block; the program and flow blocks time the wall clock.
+
 Writes ``accuracy.csv`` and ``accuracy.md`` (setting, wall time, time ratio to
 the reference, each error) and ``accuracy_pareto.png`` (error against time)
 into ``--out`` (default ``benchmarks/results``), each atomically.
 
-    python benchmarks/accuracy.py            # the study (about 10 min on 2 cores)
+    python benchmarks/accuracy.py            # the study (a few minutes on 2 cores)
     python benchmarks/accuracy.py --quick    # a smoke test (well under a minute)
 """
 
@@ -70,6 +74,7 @@ PHYSICS = [
     ("iterations=5", "iterations", {"iterations": 5}),
     ("iterations=20", "iterations", {"iterations": 20}),
     ("substeps=2", "substeps", {"substeps": 2}),
+    ("substeps=4", "substeps", {"substeps": 4}),
     ("iterations=20 substeps=2", "iterations+substeps", {"iterations": 20, "substeps": 2}),
     ("solver_mode=auto", "solver_mode", {"solver_mode": "auto"}),
     ("iterations=5 solver_mode=auto", "iterations+solver_mode",
@@ -106,7 +111,7 @@ def run_physics(overrides: dict, seeds: list[int], minutes: float, scene: str = 
     overlap_mean, overlap_max, wall = [], 0.0, 0.0
     for seed in seeds:
         params = sc.build_parameters(overrides)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         sim = Simulator(sc, params, seed=seed)
         n_it = params.minutes_to_iterations(minutes)
         for k in range(n_it):
@@ -117,7 +122,7 @@ def run_physics(overrides: dict, seeds: list[int], minutes: float, scene: str = 
                     frac = depth / (2 * params.width)
                     overlap_mean.append(float(frac.mean()))
                     overlap_max = max(overlap_max, float(frac.max()))
-        wall += time.perf_counter() - t0
+        wall += time.process_time() - t0
         row = sample_metrics(sim)
         for key in finals:
             finals[key].append(float(row[key]))
@@ -134,7 +139,7 @@ def distribution_errors(sample: np.ndarray, reference: np.ndarray) -> tuple[floa
     sd = float(reference.std(ddof=1)) if len(reference) > 1 else 0.0
     dmean = diff / sd if sd > 0 else (0.0 if diff == 0 else math.inf)
     ks = 0.0 if np.array_equal(np.sort(sample), np.sort(reference)) else float(
-        ks_2samp(sample, reference).statistic)
+        ks_2samp(sample, reference, method="asymp").statistic)
     return dmean, ks
 
 
@@ -306,15 +311,15 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true",
                     help="a smoke test: tiny grid, 2 seeds, 15 simulated minutes")
-    ap.add_argument("--seeds", type=int, default=None, help="seeds per setting (default 5)")
+    ap.add_argument("--seeds", type=int, default=None, help="seeds per setting (default 10)")
     ap.add_argument("--minutes", type=float, default=None,
-                    help="simulated minutes per run (default 150)")
+                    help="simulated minutes per run (default 300, the scene's own)")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
     ap.add_argument("--blocks", nargs="+", default=["physics", "program", "flow"],
                     choices=["physics", "program", "flow"])
     args = ap.parse_args(argv)
-    seeds = list(range(args.seeds or (2 if args.quick else 5)))
-    minutes = args.minutes or (15.0 if args.quick else 150.0)
+    seeds = list(range(args.seeds or (2 if args.quick else 10)))
+    minutes = args.minutes or (15.0 if args.quick else 300.0)
     args.out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
 

@@ -65,6 +65,9 @@ def main() -> None:
               help="Random seed.")
 @click.option("--set", "assignments", multiple=True, metavar="NAME=VALUE",
               help="Override a parameter (repeatable), e.g. --set p_d=0.01.")
+@click.option("--accuracy", type=click.Choice(["fast", "balanced", "reference"]),
+              default=None, help="Accuracy preset (README, 'Accuracy and cost'), applied "
+              "over the scene's parameters; --set values win over it.")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: runs/SCENE).")
 @click.option("--snapshot-every", type=_Minutes(), default=None,
@@ -86,7 +89,7 @@ def main() -> None:
 @click.option("--progress/--no-progress", default=True, show_default=True,
               help="Show a progress bar.")
 def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ...],
-        out: Path | None, snapshot_every: float | None, resume: bool,
+        accuracy: str | None, out: Path | None, snapshot_every: float | None, resume: bool,
         mix_at: tuple[float, ...], movie: bool, movie_every: float, movie_width: int,
         movie_format: str,
         flow_arrows: bool, progress: bool) -> None:
@@ -101,6 +104,8 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
     try:
         sc = load_scene(scene)
         overrides = dict(Parameters.parse_assignment(a) for a in assignments)
+        if accuracy is not None:
+            overrides = {"accuracy": accuracy, **overrides}
         params = sc.build_parameters(overrides)
     except (SceneError, ParameterError) as e:
         raise click.ClickException(str(e)) from None

@@ -107,3 +107,15 @@ def test_movie_writes_a_gif(tmp_path):
     assert res.exit_code == 0, res.output
     frames = iio.imread(out / "movie.gif", index=None)
     assert frames.shape[0] == 3 and frames.shape[2] == 160  # t = 0, 5, 10 min
+
+
+def test_run_accuracy_preset_is_recorded_and_set_wins(tmp_path):
+    out = tmp_path / "fast"
+    res = run_cli("run", "plain", "--minutes", "2", "--accuracy", "fast", "--set",
+                  "iterations=7", "--out", str(out), "--no-progress")
+    assert res.exit_code == 0, res.output
+    header, _ = read_metrics_csv(out / "metrics.csv")
+    assert header["parameters"]["solver_mode"] == "auto"  # from the preset
+    assert header["parameters"]["iterations"] == 7  # --set wins over it
+    res = CliRunner().invoke(main, ["run", "plain", "--accuracy", "ultra", "--no-progress"])
+    assert res.exit_code != 0 and "fast" in res.output and "reference" in res.output

@@ -19,7 +19,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["ParameterError", "Parameters", "PARAMETER_TABLE"]
+__all__ = ["ParameterError", "Parameters", "PARAMETER_TABLE", "ACCURACY_PRESETS"]
 
 
 class ParameterError(ValueError):
@@ -201,8 +201,16 @@ class Parameters:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], base: Parameters | None = None
                      ) -> Parameters:
-        """Build from a mapping of overrides; unknown names are refused."""
+        """Build from a mapping of overrides; unknown names are refused.
+
+        The key ``accuracy`` names a preset of :data:`ACCURACY_PRESETS`: its
+        values are applied to ``base`` first, and every other key of
+        ``values`` over them (an explicit value always wins over the preset).
+        """
         base = base or cls()
+        values = dict(values)
+        if "accuracy" in values:  # a preset first, then the explicit values over it
+            base = dataclasses.replace(base, **accuracy_preset(values.pop("accuracy")))
         known = set(cls.names())
         for name in values:
             if name not in known:
@@ -213,6 +221,12 @@ class Parameters:
                 raise ParameterError(
                     f"unknown parameter {name!r}; accepted names: {', '.join(sorted(known))}")
         return dataclasses.replace(base, **dict(values))
+
+    @classmethod
+    def for_accuracy(cls, accuracy: str, **overrides: Any) -> Parameters:
+        """The defaults with the preset ``accuracy`` ('fast', 'balanced' or
+        'reference', see :data:`ACCURACY_PRESETS`) and then ``overrides`` applied."""
+        return cls.from_mapping({"accuracy": accuracy, **overrides})
 
     def replace(self, **changes: Any) -> Parameters:
         """A copy with some parameters changed (validated)."""
@@ -229,6 +243,9 @@ class Parameters:
             raise ParameterError(f"--set expects NAME=VALUE, got {text!r}")
         name, raw = (s.strip() for s in text.split("=", 1))
         fields = {f.name: f for f in dataclasses.fields(Parameters)}
+        if name == "accuracy":
+            accuracy_preset(raw)  # raises naming the accepted presets
+            return name, raw
         if name not in fields:
             Parameters.from_mapping({name: raw})  # raises with the right message
         kind = _kind(fields[name])
@@ -249,6 +266,30 @@ class Parameters:
                 f"{name}={raw!r} is not valid: expected "
                 f"{_range_text(fields[name].metadata, kind)}") from None
         return name, value
+
+
+#: Accuracy presets, chosen from the measured front of ``benchmarks/accuracy.py``
+#: (README, "Accuracy and cost").  Each sets the same knobs, so a preset is one
+#: definite setting whatever it is applied over; ``balanced`` is the defaults.
+#: ``flow_grid`` only changes the one-time flow solve (cached per geometry), not
+#: the cost of an iteration, so ``fast`` keeps the default grid (a coarser one
+#: cannot resolve narrow inlets).
+ACCURACY_PRESETS: dict[str, dict[str, Any]] = {
+    "fast": {"iterations": 5, "substeps": 1, "solver_mode": "auto", "network_substeps": 1,
+             "flow_grid": 2.5},
+    "balanced": {"iterations": 10, "substeps": 1, "solver_mode": "baseline",
+                 "network_substeps": 1, "flow_grid": 2.5},
+    "reference": {"iterations": 30, "substeps": 4, "solver_mode": "baseline",
+                  "network_substeps": 16, "flow_grid": 1.25},
+}
+
+
+def accuracy_preset(name: Any) -> dict[str, Any]:
+    """The parameter values of the accuracy preset ``name`` (a copy)."""
+    if not isinstance(name, str) or name not in ACCURACY_PRESETS:
+        raise ParameterError(f"accuracy={name!r} is not a preset: expected one of "
+                             + ", ".join(repr(k) for k in ACCURACY_PRESETS))
+    return dict(ACCURACY_PRESETS[name])
 
 
 def rod_area(width: float, length: float) -> float:

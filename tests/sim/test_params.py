@@ -137,3 +137,41 @@ def test_parameter_table_documents_every_parameter():
     d = Parameters().to_dict()
     assert set(d) == set(names)
     assert Parameters.from_mapping(d) == Parameters()
+
+
+# --- accuracy presets ---------------------------------------------------------
+def test_accuracy_presets_set_their_knobs_and_explicit_values_win():
+    from conjugation_env.sim.params import ACCURACY_PRESETS
+
+    for name, knobs in ACCURACY_PRESETS.items():
+        p = Parameters.for_accuracy(name)
+        assert {k: getattr(p, k) for k in knobs} == knobs
+    assert Parameters.for_accuracy("balanced") == Parameters()  # the defaults
+    p = Parameters.from_mapping({"accuracy": "reference", "iterations": 7})
+    assert p.iterations == 7 and p.substeps == ACCURACY_PRESETS["reference"]["substeps"]
+    # applied over a base, the preset replaces its knobs and keeps the rest
+    base = Parameters(p_d=0.01, iterations=20)
+    q = Parameters.from_mapping({"accuracy": "fast"}, base=base)
+    assert q.p_d == 0.01 and q.iterations == ACCURACY_PRESETS["fast"]["iterations"]
+
+
+def test_unknown_accuracy_preset_names_the_accepted_ones():
+    with pytest.raises(ParameterError, match="'fast', 'balanced', 'reference'"):
+        Parameters.from_mapping({"accuracy": "ultra"})
+    with pytest.raises(ParameterError, match="accuracy"):
+        Parameters.parse_assignment("accuracy=ultra")
+    assert Parameters.parse_assignment("accuracy=fast") == ("accuracy", "fast")
+
+
+def test_scene_parameters_take_an_accuracy_preset():
+    from conjugation_env.sim import scene_from_mapping
+    from conjugation_env.sim.scene import SceneError
+
+    data = {"populations": [{"role": "donor", "count": 1, "region": [0, 0, 100, 100]}],
+            "parameters": {"accuracy": "reference", "substeps": 2}}
+    p = scene_from_mapping(data).build_parameters()
+    assert (p.iterations, p.substeps) == (30, 2)
+    assert scene_from_mapping(data).build_parameters({"accuracy": "fast"}).iterations == 5
+    data["parameters"] = {"accuracy": "nope"}
+    with pytest.raises(SceneError, match="accuracy='nope'"):
+        scene_from_mapping(data)
