@@ -341,7 +341,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
         for c in ("overlap_mean", "overlap_max"):
             r.setdefault(c, float("nan"))
     header = (f"Accuracy against cost: scene plain, {len(seeds)} seeds x {minutes:g} min per "
-              f"setting{' (quick)' if args.quick else ''}; wall times on this machine.")
+              f"setting{' (quick)' if args.quick else ''}; physics: process CPU seconds, "
+              "program and flow: wall seconds.")
     csv_path, md_path = write_tables(rows, args.out, header)
     png = write_pareto(rows, args.out)
     log(f"wrote {csv_path}, {md_path}, {png}")
