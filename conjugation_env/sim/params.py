@@ -72,11 +72,20 @@ class Parameters:
     max_overlap: int = _p(5, "Pressure tolerance: a cell touching this many "
                           "shapes or more delays its growth", "touching shapes", lo=1)
     max_compression: float = _p(
-        0.1, "Compression guard: a cell whose deepest contact penetrates more than "
-        "this fraction of the cell width 2*width also delays its growth. The "
-        "neighbour count alone never stops an aligned row squeezed end to end (2 "
-        "touching shapes), which then overlaps without bound", "fraction of 2*width",
-        lo=0.0, lo_open=True, paper=False)
+        0.1, "Compression guard: a cell whose chain pressure (the overlap its own "
+        "contacts hold beyond the contact solver's slop, plus "
+        "compression_transmission times the mean chain pressure of the cells "
+        "touching it) exceeds this fraction of the cell width 2*width also delays "
+        "its growth. The neighbour count alone never stops an aligned row squeezed "
+        "end to end (2 touching shapes), which then overlaps without bound",
+        "fraction of 2*width", lo=0.0, lo_open=True, paper=False)
+    compression_transmission: float = _p(
+        0.9, "Fraction of the touching cells' mean chain pressure that a cell "
+        "bears (compression guard): pressure travels about 1/(1 - this) "
+        "contacts along a chain of rods; 0 = each cell reads only its own "
+        "contacts. The chain sum follows contacts until the weight left is "
+        "below 1% (43 contacts at 0.9, 458 at 0.99)", "fraction per contact",
+        lo=0.0, hi=0.99, paper=False)
     cell_infancy: float = _p(0.20, "Time lag before a cell may conjugate, as a "
                              "fraction of its growth (elongation > "
                              "cell_infancy*length)", "fraction", lo=0.0, hi=1.0)

@@ -7,8 +7,9 @@ called in the order of MODEL.md, and only when the scene uses that effect:
 2. program      intracellular ODE of plasmid carriers (program)
 3. division     full-length, non-conjugating cells split (division)
 4. elongation   every ``growth_speed`` iterations, unpressured cells (fewer
-                than ``max_overlap`` touching shapes, no contact deeper than
-                ``max_compression``) gain one lattice unit at a random pole (growth)
+                than ``max_overlap`` touching shapes, chain pressure at most
+                ``max_compression``, see :mod:`.pressure`) gain one lattice
+                unit at a random pole (growth)
 5. conjugation  Bernoulli trials for all eligible cells at once; mates among
                 current contacts (conjugation)
 6. wash-out     non-conjugating cells at open boundaries leave (washout)
@@ -36,6 +37,7 @@ import pymunk
 
 from .cells import DONOR, NO_PARTNER, RECIPIENT, ROLE_NAMES, TRANSCONJUGANT, CellTable, Ledger
 from .params import Parameters
+from .pressure import chain_pressure, contact_pressure
 from .programs import PROGRAMS, Program
 from .scene import Population, Scene
 from .world import World
@@ -307,15 +309,21 @@ class Simulator:
         """Every ``growth_speed`` iterations, unpressured cells grow one unit.
 
         Pressure is the paper's: the number of touching shapes, growth delayed
-        at or above ``max_overlap``; and our guard: a contact deeper than
-        ``max_compression`` cell widths also delays it.
+        at or above ``max_overlap``; and our compression guard
+        (:mod:`.pressure`): a chain pressure (overlap beyond the solver's slop,
+        the cell's own plus ``compression_transmission`` times its neighbours'
+        mean) above ``max_compression`` cell widths also delays it.
         """
         p = self.params
         if (self.iteration + 1) % p.growth_speed != 0 or self.cells.n == 0:
             return
         cells, world = self.cells, self.world
-        touching, deepest = world.pressure()
-        free = (touching < p.max_overlap) & (deepest <= p.max_compression * 2 * p.width)
+        n = cells.n
+        ra, rb, depth = world.contacts()
+        touching, _ = contact_pressure(n, ra, rb, depth)
+        pressure = chain_pressure(n, ra, rb, depth, world.space.collision_slop,
+                                  p.compression_transmission)
+        free = (touching < p.max_overlap) & (pressure <= p.max_compression * 2 * p.width)
         full = cells.elongation >= math.ceil(p.length)
         grow = np.flatnonzero(free & ~full)
         if self._strain_modulated and len(grow):  # growth modulation: grow with chance g

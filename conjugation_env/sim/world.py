@@ -22,6 +22,7 @@ import pymunk.batch as batch
 from pymunk._chipmunk import lib as _lib
 
 from .params import Parameters, rod_area
+from .pressure import contact_pressure
 from .scene import Scene
 
 __all__ = ["World"]
@@ -351,15 +352,7 @@ class World:
     def pressure(self) -> tuple[np.ndarray, np.ndarray]:
         """Per cell row: the number of touching shapes (cells, walls, columns) and
         the deepest penetration among its contacts (lattice units)."""
-        ra, rb, depth = self.contacts()
-        n = len(self.bodies)
-        count = np.zeros(n, dtype=np.int64)
-        deepest = np.zeros(n)
-        for rows in (ra, rb):
-            mine = rows >= 0
-            count += np.bincount(rows[mine], minlength=n)
-            np.maximum.at(deepest, rows[mine], depth[mine])
-        return count, deepest
+        return contact_pressure(len(self.bodies), *self.contacts())
 
     def touching_counts(self) -> np.ndarray:
         """Number of shapes (cells, walls, columns) touching each cell row."""

@@ -46,11 +46,17 @@ def _run_and_check(sim, box, iterations):
 
 
 def test_dense_lattice_with_room_to_grow_stays_sound():
+    """Divisions inside a crowd stay sound.  The first growth tick overfills every
+    row of the packed lattice (20 cells gain 20 units against 5 units of gaps), and
+    the compression guard holds the squeezed rows until the lattice has spread into
+    its room, so only part of the cells divide in 300 iterations (measured 140; the
+    former guard on each cell's own deepest contact let all 400 divide, squeezing
+    the rows to overlap 0.41 cell widths)."""
     sim, box = _boxed_lattice(pad=150.0, growth_speed=10)
     assert sim.cells.n == 400
     worst, escaped = _run_and_check(sim, box, 300)
     sim.check_invariants()
-    assert sim.ledger.counts()["divided"] >= 400      # every cell divided at least once
+    assert sim.ledger.counts()["divided"] >= 100      # division inside the crowd
     assert escaped == 0, f"{escaped} cell centres left the closed box"
     assert worst < 0.5, f"overlap_max reached {worst:.2f} cell widths"
 

@@ -22,14 +22,15 @@ def _rod_length(sim, row: int) -> float:
     return math.dist(shape.a, shape.b) + 2 * shape.radius
 
 
-def _tube_sim(max_overlap: int, *, obstacles: bool = False):
+def _tube_sim(max_overlap: int, *, obstacles: bool = False, max_compression: float = 0.1):
     """One cell squeezed between two walls (and optionally two columns on its flanks)."""
     obs = []
     if obstacles:  # round columns pressing 0.3 into both flanks of the rod
         obs = [{"center": [100, 100 - 5 - 4 + 0.3], "radius": 4},
                {"center": [100, 100 + 5 + 4 - 0.3], "radius": 4}]
     sim = make_sim(["growth"], walls=tube_walls(20, 180, 100), obstacles=obs,
-                   parameters={"growth_speed": 3, "max_overlap": max_overlap})
+                   parameters={"growth_speed": 3, "max_overlap": max_overlap,
+                               "max_compression": max_compression})
     cid = sim.add_cell(100, 100, 0.0, RECIPIENT)
     return sim, cid
 
@@ -88,8 +89,13 @@ def test_growth_stops_under_pressure(obstacles):
 
 @pytest.mark.parametrize("obstacles", [False, True])
 def test_same_pressure_below_max_overlap_does_not_stop_growth(obstacles):
+    """The neighbour count alone: below max_overlap the cell grows.  (The walls and
+    columns squeeze the rod at four points, 0.4-0.75 units deep once it jitters
+    between them, over the compression guard's 1 unit in all: the guard is raised
+    here so that only the count rule is tested.)"""
     touching = 4 if obstacles else 2
-    sim, cid = _tube_sim(max_overlap=touching + 1, obstacles=obstacles)
+    sim, cid = _tube_sim(max_overlap=touching + 1, obstacles=obstacles,
+                         max_compression=0.5)
     sim.step()
     assert sim.world.touching_counts()[row_of(sim, cid)] == touching
     sim.run(30)

@@ -71,15 +71,12 @@ def test_800_cells_growing_into_a_closed_box():
     assert chk.worst_overlap > 0
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "FINDING compression guard (simulator.py _elongate, world.py pressure): the guard "
-    "looks at each cell's own deepest contact only, so cells in the middle of a packed "
-    "row keep growing while the row ends are squeezed: overlap_max 0.66 at iteration 160 "
-    "and a centre pushed into the wall (y=19.8 < face 20) at iteration 395"))
 def test_800_cells_filling_their_box_are_held_by_the_compression_guard():
     """Limit: the compression guard.  800 cells packed with 3 units of room, growing
     every 5 iterations: growth must wait instead of squeezing cells through each other
-    or into the walls; overlap_max <= 0.6."""
+    or into the walls; overlap_max <= 0.6 (measured 0.22; 0.81 when each cell reads
+    only its own contacts, compression_transmission 0, and 0.66 with the former guard
+    on each cell's deepest contact, which also pushed a centre into the wall)."""
     sim, box = boxed_lattice(800, pad=3.0, growth_speed=5)
     chk = InvariantChecker(sim, box, overlap_bound=0.6)
     chk.run(400, every=5)
@@ -89,30 +86,27 @@ def test_division_in_crowded_spots():
     """Limit: daughters placed end to end inside a crowd (random elongations, so
     cells divide at different times among packed neighbours, growth every 10
     iterations, 30 units of room): no NaN, no escape, overlap_max <= 0.6 (measured
-    0.52, 511 divisions).  Faster growth (growth_speed 3 or 1) in the same box pushes
-    a centre into the wall: see the xfail test below."""
+    0.52, 511 divisions).  Faster growth: see the next test."""
     sim, box = boxed_lattice(400, pad=30.0, growth_speed=10, elongation="random")
     chk = InvariantChecker(sim, box, overlap_bound=0.6)
     chk.run(400, every=5)
     assert sim.ledger.counts()["divided"] > 400
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "FINDING compression guard: with growth every 3 iterations a crowded box squeezes a "
-    "cell centre into the wall (y=19.5 < face 20 at iteration 265; overlap_max 1.02)"))
 def test_fast_division_in_crowded_spots_keeps_cells_out_of_walls():
     """Limit: the compression guard with fast growth (growth_speed 3): every centre
-    stays inside the box."""
+    stays inside the box, overlap_max <= 0.6 (measured 0.33, ~440 divisions; with the
+    former guard on each cell's deepest contact: 1.02 and a centre in the wall)."""
     sim, box = boxed_lattice(400, pad=30.0, growth_speed=3, elongation="random")
-    InvariantChecker(sim, box, overlap_bound=1.5).run(300, every=5)
+    InvariantChecker(sim, box, overlap_bound=0.6).run(300, every=5)
+    assert sim.ledger.counts()["divided"] > 300
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "FINDING compression guard: overlap_max 0.689 > 0.6 at iteration 500 (3000 cells)"))
 def test_3000_cells_3000_iterations_in_a_closed_box():
     """Slow version of the dense-packing limit: 3000 cells, 3000 iterations, growth and
-    division with room to grow; overlap_max <= 0.6."""
+    division with room to grow; overlap_max <= 0.6 (the former guard on each cell's
+    deepest contact: 0.689 at iteration 500)."""
     sim, box = boxed_lattice(3000, pad=200.0, growth_speed=30, per_row=60)
     chk = InvariantChecker(sim, box, overlap_bound=0.6)
     chk.run(3000, every=50)
@@ -133,9 +127,13 @@ def test_traps_at_10x_flow_substeps_and_never_crosses_a_wall():
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "FINDING compression guard: the escapes past the open ends are fixed (cells outside "
-    "the window are washed out, pili broken), but at 10x flow overlap_max reaches 0.635 "
-    "> 0.6 cell widths at iteration 924 (cells pressed against the trap walls)"))
+    "FINDING flow (simulator.py _apply_flow/_physics, not growth): at 10x flow a rod "
+    "tumbling in the main channel is dragged along the bottom wall at ~350 units/time "
+    "(fluid sampled at its centre, 322) and digs its end into the wall: overlap_max "
+    "0.87 with one contact, the wall (growth off and no pili: still 0.87; with them "
+    "0.73, a pilus pair swept together in a trap).  The substep rule bounds the "
+    "centre's move per substep, not the tips' (angular velocity); the compression "
+    "guard cannot help, nothing is squeezed by growth"))
 def test_traps_at_10x_flow_keeps_every_cell_in_the_domain():
     """Limit: wash-out at open boundaries.  A cell carried past an open end may be
     outside the domain for one check (washed out at the next iteration), never at two
@@ -200,23 +198,20 @@ def test_smallest_and_largest_dt(dt):
 # --- long runs ----------------------------------------------------------------------
 def test_channel_for_1500_minutes():
     """Limit: long runs in a crowded open channel (10800 iterations, ~120 cells): finite,
-    every centre between the channel walls, counts conserved.  overlap_max is asserted
-    below 1.0 cell width (cells never pass through each other): measured 0.89 at ~900
-    min (0.6 is exceeded from ~700 min on, see the xfail test)."""
+    every centre between the channel walls, counts conserved, overlap_max <= 0.6 cell
+    widths (the former guard on each cell's deepest contact: 0.89 at ~900 min).  The
+    channel is full (>= 100 cells) and pushing cells out of its open ends."""
     sim = shipped("channel")
-    chk = InvariantChecker(sim, CHANNEL, overlap_bound=1.0)
+    chk = InvariantChecker(sim, CHANNEL, overlap_bound=0.6)
     chk.run(sim.params.minutes_to_iterations(1500), every=20)
-    assert chk.worst_overlap > 0.3
+    assert sim.cells.n >= 100
+    assert sim.ledger.counts()["washed_out"] > 40
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "FINDING (compression guard, simulator.py _elongate / README 'Stability limits'): in "
-    "the channel scene the deepest contact grows over time to 0.89 cell widths at ~900 "
-    "min (0.73 by 800 min) although max_compression = 0.1 should stop growth of "
-    "compressed cells"))
 def test_channel_overlap_stays_below_0_6_cell_widths():
-    """Limit: the compression guard should keep overlaps well below a cell width in a
-    crowded channel over 1000 minutes (bound 0.6 cell widths)."""
+    """Limit: the compression guard keeps overlaps well below a cell width in a crowded
+    channel over 1000 minutes: bound 0.6 cell widths (measured 0.21; the former guard
+    on each cell's deepest contact let the middle of the channel grow on, 0.86)."""
     sim = shipped("channel")
     InvariantChecker(sim, CHANNEL, overlap_bound=0.6).run(
         sim.params.minutes_to_iterations(1000), every=10)

@@ -1,0 +1,118 @@
+"""Pressure on each cell, read from the contacts of the last physics step.
+
+Two rules decide whether a cell may elongate at a growth tick (see
+:meth:`Simulator._elongate`):
+
+* the paper's: a cell touching ``max_overlap`` shapes or more (cells, walls,
+  columns) waits;
+* the compression guard (not in the paper): a cell whose *chain pressure*
+  (:func:`chain_pressure`) exceeds ``max_compression`` cell widths waits.
+
+The chain pressure of a cell is the overlap its own contacts hold beyond the
+contact solver's slop, plus ``compression_transmission`` times the mean chain
+pressure of the cells touching it.  Why it has to travel along the contacts:
+pymunk corrects overlaps with pseudo-velocities, a few Gauss-Seidel sweeps
+per step, and does not transmit a push through a long chain of rods within a
+step.  In a row of rods pushed end to end (a row against a wall, a packed box,
+the middle of a channel) the overlap that growth adds along the whole chain
+is spread thinly over many contacts, or piles up far from the cells doing the
+pushing; a guard reading each cell's own deepest contact lets every cell grow
+on (each contact stays shallow) until the stored overlap buckles the row or
+pushes a cell into a wall.  Summed along the chain, the same thin overlaps add
+up and stop the cells that feed them.
+
+Why the overlap beyond the slop measures pressure: growth ticks are
+``growth_speed`` iterations apart, and in a colony that can expand the solver
+relaxes every contact back to its slop (``Space.collision_slop``, 0.1 lattice
+units) well within that time (the plain scene: no contact deeper than 0.106
+units at any growth tick over 300 minutes).  Overlap still held at a growth
+tick is compression the cells around it cannot relieve.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+
+__all__ = ["contact_pressure", "chain_pressure", "chain_reach"]
+
+#: The chain sum is cut where the weight of the remaining terms falls below this.
+CHAIN_TAIL = 0.01
+
+
+def contact_pressure(n: int, row_a: np.ndarray, row_b: np.ndarray, depth: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell row: the number of touching shapes and the deepest penetration.
+
+    ``row_a, row_b, depth`` are :meth:`World.contacts` (rows ``-1`` for walls and
+    columns; depth in lattice units).  Both results are independent of the
+    order of the pairs.
+    """
+    count = np.zeros(n, dtype=np.int64)
+    deepest = np.zeros(n)
+    for rows in (row_a, row_b):
+        mine = rows >= 0
+        count += np.bincount(rows[mine], minlength=n)
+        np.maximum.at(deepest, rows[mine], depth[mine])
+    return count, deepest
+
+
+def chain_reach(transmission: float) -> int:
+    """Number of contacts the chain sum follows: the first ``k`` with
+    ``transmission**(k + 1) < CHAIN_TAIL`` (0 for ``transmission`` 0)."""
+    if transmission <= 0.0:
+        return 0
+    return max(0, math.ceil(math.log(CHAIN_TAIL) / math.log(transmission)) - 1)
+
+
+def chain_pressure(n: int, row_a: np.ndarray, row_b: np.ndarray, depth: np.ndarray,
+                   slop: float, transmission: float) -> np.ndarray:
+    """Compression each cell bears: its own plus what its contact chains pass on.
+
+    Parameters
+    ----------
+    n:
+        Number of cell rows.
+    row_a, row_b, depth:
+        The contacts (:meth:`World.contacts`: rows ``-1`` for walls and
+        columns, depth in lattice units).
+    slop:
+        Overlap a contact holds at rest (lattice units; pymunk's
+        ``collision_slop``).
+    transmission:
+        Fraction in [0, 1) of the neighbours' mean compression a cell bears.
+
+    Returns
+    -------
+    ``P`` (lattice units, ``(n,)``): ``P = e + t*W*e + (t*W)**2*e + ...`` up to
+    :func:`chain_reach` contacts, where ``e_i`` is the overlap beyond ``slop``
+    summed over the contacts of cell ``i`` (cells, walls, columns) and ``W``
+    averages over each cell's touching cells.  In a uniformly compressed row
+    each cell bears about ``e/(1 - t)``: the overlap of ``1/(1 - t)`` cells'
+    contacts.  Pairs are put in a canonical order first, so the result does
+    not depend on pymunk's (memory-address dependent) contact order.
+    """
+    lo, hi = np.minimum(row_a, row_b), np.maximum(row_a, row_b)
+    order = np.lexsort((depth, hi, lo))
+    lo, hi = lo[order], hi[order]
+    excess = np.maximum(depth[order] - slop, 0.0)
+    own = np.zeros(n)
+    for rows in (lo, hi):
+        mine = rows >= 0
+        own += np.bincount(rows[mine], weights=excess[mine], minlength=n)
+    reach = chain_reach(transmission)
+    cells = lo >= 0
+    if reach == 0 or not cells.any() or not own.any():
+        return own
+    a, b = lo[cells], hi[cells]
+    degree = np.bincount(a, minlength=n) + np.bincount(b, minlength=n)
+    rows, cols = np.concatenate([a, b]), np.concatenate([b, a])
+    graph = sp.csr_matrix((transmission / degree[rows], (rows, cols)), shape=(n, n))
+    graph.sort_indices()
+    total, term = own.copy(), own
+    for _ in range(reach):
+        term = graph @ term
+        total += term
+    return total

@@ -1,0 +1,122 @@
+"""The compression guard's chain pressure (conjugation_env.sim.pressure): compression
+held in a chain of contacts reaches the cells that feed it, and stops their growth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conjugation_env.sim import ParameterError, Parameters
+from conjugation_env.sim.metrics import sample_metrics
+from conjugation_env.sim.pressure import chain_pressure, chain_reach, contact_pressure
+
+from .helpers import make_sim
+
+SLOP = 0.1
+
+
+def row_contacts(n: int, depth: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A row of ``n`` cells end to end between two walls (row -1), every contact
+    ``depth`` deep."""
+    a = np.concatenate([[-1], np.arange(n)])
+    b = np.concatenate([np.arange(n), [-1]])
+    return a, b, np.full(n + 1, depth)
+
+
+def test_a_uniformly_squeezed_row_bears_its_chain_not_just_its_own_contacts():
+    """Each contact holds 0.5 beyond the slop, so a cell's own contacts hold 1.0; along
+    the chain (transmission 0.9) every cell of a 40-cell row between two walls bears
+    close to 1.0/(1 - 0.9) = 10."""
+    a, b, d = row_contacts(40, SLOP + 0.5)
+    own = chain_pressure(40, a, b, d, SLOP, 0.0)
+    assert np.allclose(own, 1.0)
+    chain = chain_pressure(40, a, b, d, SLOP, 0.9)
+    assert np.all((9.0 < chain) & (chain <= 10.0))  # the walls push back at the ends
+
+
+def test_contacts_at_the_slop_carry_no_pressure():
+    """A relaxed packing (every contact at pymunk's collision slop) bears nothing."""
+    a, b, d = row_contacts(40, SLOP)
+    assert not chain_pressure(40, a, b, d, SLOP, 0.9).any()
+
+
+def test_one_deep_contact_spreads_and_fades_along_the_row():
+    a, b, d = row_contacts(40, SLOP)
+    d[20] = SLOP + 2.0  # between cells 19 and 20
+    p = chain_pressure(40, a, b, d, SLOP, 0.9)
+    assert p[19] == p[20] > p[15] > p[5] > 0
+    assert np.array_equal(p[:20], p[20:][::-1])  # symmetric about the contact
+
+
+def test_chain_pressure_does_not_depend_on_the_contact_order():
+    """pymunk lists contacts in a memory-address dependent order, shapes either way
+    round: the pressure is bit for bit the same."""
+    rng = np.random.default_rng(3)
+    n = 300
+    a = rng.integers(-1, n, 1500)
+    b = rng.integers(0, n, 1500)
+    keep = a != b
+    a, b = a[keep], b[keep]
+    d = rng.uniform(0, 3, len(a))
+    p = chain_pressure(n, a, b, d, SLOP, 0.9)
+    order = rng.permutation(len(a))
+    flip = rng.random(len(a)) < 0.5
+    a2, b2 = np.where(flip, b, a)[order], np.where(flip, a, b)[order]
+    # a wall (-1) must stay first in its pair only through min/max, not by position
+    assert np.array_equal(p, chain_pressure(n, a2, b2, d[order], SLOP, 0.9))
+    count, deepest = contact_pressure(n, a, b, d)
+    count2, deepest2 = contact_pressure(n, a2, b2, d[order])
+    assert np.array_equal(count, count2) and np.array_equal(deepest, deepest2)
+
+
+def test_chain_reach():
+    assert chain_reach(0.0) == 0
+    assert 0.9 ** (chain_reach(0.9) + 1) < 0.01 <= 0.9 ** chain_reach(0.9)
+
+
+@pytest.mark.parametrize("value", [-0.1, 0.995, 1.0, float("nan")])
+def test_compression_transmission_range_is_enforced(value):
+    with pytest.raises(ParameterError, match=r"compression_transmission.*\[0, 0.99\]"):
+        Parameters(compression_transmission=value)
+
+
+def squeezed_row(transmission: float):
+    """Twelve cells end to end in a closed slot 2 units longer than the row, growing
+    every 3 iterations."""
+    n, pitch = 12, 15.25
+    x0, x1 = 20.0, 20.0 + n * pitch + 2.0
+    walls = [{"points": [[x0 - 5, 14], [x1 + 5, 14], [x1 + 5, 36], [x0 - 5, 36],
+                         [x0 - 5, 14]], "radius": 5}]
+    pops = [{"role": "recipient", "count": n, "placement": "lattice", "orientation": 0,
+             "region": [x0 + 1, 19.5, x1 - 1, 30.5]}]
+    return make_sim(["growth"], width=x1 + 30, height=50, walls=walls, populations=pops,
+                    parameters={"growth_speed": 3,
+                                "compression_transmission": transmission})
+
+
+def test_cells_under_a_squeezed_chain_stop_growing():
+    """A row jammed end to end in a slot (the first growth tick already overfills it:
+    12 units into 2 units of room).  With the chain pressure every cell then waits,
+    though its own contacts are shallower than max_compression, and the overlap
+    relaxes (measured 0.057 cell widths); reading only its own contacts
+    (transmission 0) each cell grows once more and the row stays squeezed (0.27)."""
+    final, grown = {}, {}
+    for transmission in (0.0, 0.9):
+        sim = squeezed_row(transmission)
+        p = sim.params
+        held = 0
+        for _ in range(40):
+            sim.run(2)  # the next step is a growth tick
+            ra, rb, depth = sim.world.contacts()
+            touching, deepest = contact_pressure(sim.cells.n, ra, rb, depth)
+            before = sim.cells.elongation.copy()
+            sim.step()
+            shallow = (deepest <= p.max_compression * 2 * p.width) & (
+                touching < p.max_overlap)
+            held += int(np.count_nonzero(shallow & (sim.cells.elongation == before)))
+        final[transmission] = sample_metrics(sim)["overlap_max"]
+        grown[transmission] = int(sim.cells.elongation.sum())
+        if transmission:
+            assert held > 0
+    assert grown[0.9] == 12 < grown[0.0]
+    assert final[0.9] < 0.1 < final[0.0]
