@@ -27,8 +27,12 @@ class InvariantChecker:
       conjugating cells) and the ledger balance created == alive + divided + washed out.
     """
 
+    #: Checkers made during the current test (read by conftest's stability report).
+    made: list[InvariantChecker] = []
+
     def __init__(self, sim: Simulator, regions: Sequence[Rect] | None = None, *,
                  overlap_bound: float = 0.6, escape_grace: bool = False) -> None:
+        InvariantChecker.made.append(self)
         self.sim = sim
         self.regions = list(regions) if regions is not None else [
             (0.0, 0.0, sim.scene.width, sim.scene.height)]
@@ -36,6 +40,7 @@ class InvariantChecker:
         self.escape_grace = escape_grace
         self.worst_overlap = 0.0
         self.checks = 0
+        self.escapes_forgiven = 0
         self._outside_before: set[int] = set()
 
     def outside(self) -> np.ndarray:
@@ -63,6 +68,7 @@ class InvariantChecker:
             assert not stuck, (f"{where}: cells {sorted(stuck)} stayed outside the scene's "
                                f"fluid region at {w.positions()[out].round(1).tolist()}")
             self._outside_before = ids
+            self.escapes_forgiven += len(ids)
         else:
             assert not ids, (f"{where}: cells {sorted(ids)} outside the scene's fluid region "
                              f"at {w.positions()[out].round(1).tolist()}")
@@ -75,6 +81,16 @@ class InvariantChecker:
         c = sim.ledger.counts()
         assert c["created"] == c["alive"] + c["divided"] + c["washed_out"], f"{where}: {c}"
         assert c["alive"] == sim.cells.n
+
+    def summary(self) -> dict:
+        """What this checker saw, for the stability report."""
+        sim, c = self.sim, self.sim.ledger.counts()
+        return {"checks": self.checks, "iterations": sim.iteration,
+                "minutes": round(sim.minutes, 1), "cells": sim.cells.n,
+                "created": c["created"], "divided": c["divided"],
+                "washed_out": c["washed_out"], "worst_overlap": round(self.worst_overlap, 3),
+                "overlap_bound": self.overlap_bound, "substeps": sim.substeps_taken,
+                "escapes_forgiven": self.escapes_forgiven}
 
     def run(self, iterations: int, every: int = 10) -> None:
         """Step ``iterations`` times, checking every ``every`` iterations and at the end."""
