@@ -61,13 +61,17 @@ def shipped(name: str, seed: int = 0, **overrides) -> Simulator:
 
 # --- dense packing ----------------------------------------------------------------
 def test_800_cells_growing_into_a_closed_box():
-    """Limit: contact solver + pseudo-velocities with 800 -> ~1160 cells (360 divisions)
-    in a closed box: every centre stays inside the walls, overlap_max <= 0.6 cell widths
-    (measured 0.49), counts conserved."""
+    """Limit: contact solver + pseudo-velocities with 800 growing, dividing cells in a
+    closed box: every centre stays inside the walls, overlap_max <= 0.6 cell widths,
+    counts conserved.  The first growth tick overfills every row of the packed lattice
+    (40 cells gain 40 units against 10 units of gaps) and the compression guard holds
+    the squeezed rows until the lattice has spread into its room: measured 112
+    divisions, overlap 0.22 (the former guard on each cell's own deepest contact: 360
+    divisions, overlap 0.49)."""
     sim, box = boxed_lattice(800, pad=150.0, growth_speed=10)
     chk = InvariantChecker(sim, box, overlap_bound=0.6)
     chk.run(300, every=10)
-    assert sim.ledger.counts()["divided"] >= 300
+    assert sim.ledger.counts()["divided"] >= 60
     assert chk.worst_overlap > 0
 
 
