@@ -152,18 +152,27 @@ def test_1000x_stiff_pili_in_a_conjugating_colony():
     """Limit: stiff pili substep (stiffness >= m_red*(1/h)^2, safety 2): at 1000x the
     reference stiffness the README promises 9 substeps while a pilus exists; a whole
     conjugating colony (many pili at once, made and broken) stays finite, inside the
-    chamber, overlap_max <= 0.6, springs only between living conjugating cells."""
+    chamber, overlap_max <= 0.6, springs only between living conjugating cells.
+    Speeds stay bounded: a pilus (rest length 10) pulling its two cells together moves
+    them at up to ~70 units per time unit (measured 68, with and without the chain
+    compression guard); an explicit-spring instability would grow geometrically,
+    by orders of magnitude within an iteration, so the bound is 200.  (The speed at
+    the last iteration alone is no criterion: 0 or 15 depending on whether a pilus is
+    active then.)"""
     sim = shipped("mixing", spring_stiffness=10_000.0, p_d=0.05, cell_infancy=0.0,
                   c_time=60)
     assert sim.pilus_substeps == 9
     chk = InvariantChecker(sim, [(5.0, 5.0, 505.0, 505.0)], overlap_bound=0.6)
-    pili_seen = 0
+    pili_seen, fastest = 0, 0.0
     for _ in range(40):
-        chk.run(10, every=10)
+        for _ in range(10):
+            sim.step()
+            fastest = max(fastest, float(np.abs(sim.world.velocities()).max()))
+        chk.check()
         pili_seen = max(pili_seen, len(sim.spring_cells))
     assert pili_seen >= 2
     assert sim.substeps_taken > sim.iteration + 8 * 10  # some iterations took 9 substeps
-    assert np.abs(sim.world.velocities()).max() < 5.0
+    assert fastest < 200.0
 
 
 # --- damping and dt -----------------------------------------------------------------
