@@ -231,12 +231,12 @@ def test_channel_overlap_stays_below_0_6_cell_widths():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scene, region", [("channel", CHANNEL), pytest.param(
-    "traps", TRAPS + BEYOND_ENDS, marks=pytest.mark.xfail(strict=True, reason=(
-        "BUG (same as the wash-out escape): a cell that left the domain comes back in "
-        "behind the channel wall, at (599.9, 103.6) at iteration 5100")))])
+@pytest.mark.parametrize("scene, region", [("channel", CHANNEL), ("traps", TRAPS + BEYOND_ENDS)])
 def test_5000_minutes(scene, region):
-    """Slow long run: 5000 simulated minutes; finite, inside the walls, overlap < 1."""
+    """Slow long run: 5000 simulated minutes; finite, inside the walls, overlap < 1
+    (measured: channel 0.21, 358 washed out; traps 0.53, 2025 washed out).  A cell that
+    left the traps' domain used to come back in behind the channel wall (iteration
+    5100); cells outside the window are now washed out at once."""
     sim = shipped(scene)
     InvariantChecker(sim, region, overlap_bound=1.0).run(
         sim.params.minutes_to_iterations(5000), every=50)
