@@ -10,7 +10,9 @@ it also keeps ``snapshot.npz`` up to date, from which ``--resume`` continues.
 All files are written atomically.
 
 ``conjugation-env scenes`` lists the shipped scenes; ``conjugation-env
-params`` lists the parameters with defaults and units.
+params`` lists the parameters with defaults and units.  ``conjugation-env
+sweep SPEC`` runs a grid of runs into one table (:mod:`conjugation_env.sweep`);
+``validate``, ``evaluate`` and ``sweep`` take ``--backend process|ray``.
 """
 
 from __future__ import annotations
@@ -55,6 +57,20 @@ class _Minutes(click.ParamType):
 @click.version_option(__version__, prog_name="conjugation-env")
 def main() -> None:
     """Agent-based simulation of bacterial conjugation (the DiSCUS model)."""
+
+
+_BACKEND_CHOICE = click.Choice(["process", "ray"])
+
+
+def _backend_options(fn):
+    """--backend / --workers / --address, shared by sweep, validate and evaluate."""
+    fn = click.option("--address", default=None, metavar="ADDR",
+                      help="Ray cluster to use with --backend ray ('auto', HOST:6379 or "
+                      "ray://HOST:10001); default: start a local Ray instance.")(fn)
+    fn = click.option("--backend", type=_BACKEND_CHOICE, default="process", show_default=True,
+                      help="Where runs go: a local process pool, or Ray (pip install "
+                      "'conjugation_env[ray]').")(fn)
+    return fn
 
 
 @main.command()
@@ -180,14 +196,66 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
               default=Path("runs/validation"), show_default=True, help="Output folder.")
 @click.option("--seed-base", type=click.IntRange(min=0), default=1000, show_default=True,
               help="First replicate seed.")
-def validate(quick: bool, out: Path, seed_base: int) -> None:
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Simulations at a time (default 2; on a Ray cluster, as many as it has).")
+@_backend_options
+def validate(quick: bool, out: Path, seed_base: int, workers: int | None, backend: str,
+             address: str | None) -> None:
     """Run the paper's validation experiments; print claim, figure, criterion, PASS/FAIL.
 
     A FAIL is a result, not an error: the command exits 0 once the table is written.
     """
+    from .parallel import BackendError
     from .validation import run_validation
 
-    run_validation(quick=quick, out=out, seed_base=seed_base, echo=click.echo)
+    try:
+        run_validation(quick=quick, out=out, seed_base=seed_base, echo=click.echo,
+                       workers=workers, backend=backend, address=address)
+    except BackendError as e:
+        raise click.ClickException(str(e)) from None
+
+
+@main.command()
+@click.argument("spec", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Output folder (default: runs/sweep/NAME).")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Runs at a time (default: the CPU count; on a Ray cluster: its CPUs).")
+@_backend_options
+@click.option("--format", "fmt", type=click.Choice(["csv", "parquet", "both"]),
+              default="csv", show_default=True, help="Results table format (parquet needs "
+              "pyarrow).")
+@click.option("--retry-failed/--keep-failed", default=True, show_default=True,
+              help="Run again the runs that failed last time, or keep their failure.")
+@click.option("--dry-run", is_flag=True, help="Check the spec, count the runs, run nothing.")
+@click.option("--progress/--no-progress", default=True, show_default=True)
+def sweep(spec: Path, out: Path | None, workers: int | None, backend: str,
+          address: str | None, fmt: str, retry_failed: bool, dry_run: bool,
+          progress: bool) -> None:
+    """Run the sweep SPEC (TOML/YAML: scenes x grid x protocols x seeds); write one row
+    per run (inputs and final metrics) to OUT/results.csv.
+
+    Resumable: the same command again runs only the runs not yet in OUT/runs.jsonl.
+    Exits 1 if a run failed (its error is in the table; the other runs are kept).
+    """
+    from .parallel import BackendError
+    from .sweep import SweepError, load_spec, read_journal, run_sweep
+
+    try:
+        sp = load_spec(spec)
+        if dry_run:
+            target = out or Path("runs") / "sweep" / sp.name
+            done = read_journal(target / "runs.jsonl")
+            n_ok = sum(1 for r in sp.runs if done.get(r.key, {}).get("status") == "ok")
+            click.echo(f"sweep {sp.name}: {len(sp.runs)} runs ({len(sp.scenes)} scenes); "
+                       f"{n_ok} already done in {target}")
+            return
+        res = run_sweep(sp, out, backend=backend, workers=workers, address=address, fmt=fmt,
+                        retry_failed=retry_failed, progress=progress, echo=click.echo)
+    except (SweepError, BackendError) as e:
+        raise click.ClickException(str(e)) from None
+    if res.failed:
+        sys.exit(1)
 
 
 @main.command()
@@ -237,15 +305,22 @@ def train(args: tuple[str, ...]) -> None:
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path),
               default=Path("runs/evaluation"), show_default=True)
 @click.option("--env-kwargs", default="{}", show_default=True, help="JSON dict of env kwargs.")
-@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True)
+@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Episode batches at a time (results do not depend on it).")
+@_backend_options
 def evaluate(env_id: str, policies: str, episodes: int, seed_base: int, out: Path,
-             env_kwargs: str, workers: int) -> None:
+             env_kwargs: str, workers: int, backend: str, address: str | None) -> None:
     """Run policies on the same held-out seeds; write episodes, summary table and chart."""
     from .evaluate import evaluate as run_evaluation
+    from .parallel import BackendError
 
     names = [p.strip() for p in policies.split(",") if p.strip()]
-    run_evaluation(env_id, names, episodes=episodes, seed_base=seed_base, out=out,
-                   env_kwargs=json.loads(env_kwargs), workers=workers, echo=click.echo)
+    try:
+        run_evaluation(env_id, names, episodes=episodes, seed_base=seed_base, out=out,
+                       env_kwargs=json.loads(env_kwargs), workers=workers, backend=backend,
+                       address=address, echo=click.echo)
+    except BackendError as e:
+        raise click.ClickException(str(e)) from None
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -16,7 +16,8 @@ episode: policy, episode, env seed, simulator seed, final ``Y`` =
 for "greater than untouched"; mean and sd of the return), and ``final_Y.png``
 (bars: mean final Y, error bars: 95 % CI, dots: episodes).  ``untouched`` is
 added as the reference if it is not listed.  All files are written atomically.
-``workers=2`` runs the policies in a process pool.
+``workers=N`` runs batches of episodes in a process pool, ``backend="ray"``
+on Ray (``--backend ray [--address ADDR]``); results do not depend on either.
 
 Policies are :func:`agents.make_agent` names (SB3 model files are pickles:
 trusted files only).
@@ -29,7 +30,6 @@ import io
 import json
 import math
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -49,8 +49,11 @@ EPISODE_COLUMNS = ("policy", "episode", "seed", "sim_seed", "final_Y", "return",
 
 
 def run_episodes(env_id: str, policy: str, seeds: Sequence[int],
-                 env_kwargs: dict[str, Any] | None = None) -> list[dict[str, Any]]:
-    """Run ``policy`` for one episode per env seed; one record per episode."""
+                 env_kwargs: dict[str, Any] | None = None, first_episode: int = 0
+                 ) -> list[dict[str, Any]]:
+    """Run ``policy`` for one episode per env seed; one record per episode (numbered
+    from ``first_episode``).  An episode depends only on its seed (``reset(seed=)``
+    and ``agent.reset(seed=)``), so batches of seeds can run anywhere."""
     import conjugation_env  # noqa: F401
     from agents import make_agent
     from conjugation_env.envs import make
@@ -73,12 +76,35 @@ def run_episodes(env_id: str, policy: str, seeds: Sequence[int],
                 mix_minutes.append(minutes)
             if terminated or truncated:
                 break
-        rows.append({"policy": policy, "episode": i, "seed": int(seed), "sim_seed": sim_seed,
+        rows.append({"policy": policy, "episode": first_episode + i, "seed": int(seed),
+                     "sim_seed": sim_seed,
                      "final_Y": float(info["Y"]), "return": ret, "steps": steps,
                      "mixes": int(info.get("mixes_used", 0)),
                      "mix_minutes": ";".join(f"{m:g}" for m in mix_minutes)})
     env.close()
     return rows
+
+
+def _run_batches(env_id: str, policies: Sequence[str], seeds: Sequence[int],
+                 env_kwargs: dict[str, Any] | None, workers: int, backend: str,
+                 address: str | None) -> list[dict[str, Any]]:
+    """Every policy on every seed, in (policy, episode) order."""
+    from .parallel import run_tasks
+
+    per_policy = max(1, min(len(seeds), math.ceil(workers / len(policies))))
+    size = math.ceil(len(seeds) / per_policy)
+    tasks = [{"env_id": env_id, "policy": p, "seeds": list(seeds[k:k + size]),
+              "env_kwargs": env_kwargs, "first_episode": k}
+             for p in policies for k in range(0, len(seeds), size)]
+    parts: list[list[dict[str, Any]] | None] = [None] * len(tasks)
+    for oc in run_tasks(run_episodes, tasks, backend=backend, workers=workers,
+                        address=address):
+        if not oc.ok:
+            t = tasks[oc.index]
+            raise RuntimeError(f"evaluate: policy {t['policy']!r} on seeds {t['seeds'][0]}.."
+                               f"{t['seeds'][-1]} failed: {oc.error}\n{oc.traceback}")
+        parts[oc.index] = oc.value
+    return [r for part in parts for r in part or ()]
 
 
 def _finite(x: float) -> float | None:
@@ -177,18 +203,20 @@ def _plot(path: Path, summary, rows, env_id: str) -> None:
 def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
              seed_base: int = EVAL_SEED_BASE, out: str | Path = "runs/evaluation",
              env_kwargs: dict[str, Any] | None = None, workers: int = 1,
+             backend: str = "process", address: str | None = None,
              echo: Callable[[str], Any] | None = print) -> dict[str, Any]:
-    """Run, summarise and write; return ``{"episodes": rows, "summary": rows, ...}``."""
+    """Run, summarise and write; return ``{"episodes": rows, "summary": rows, ...}``.
+
+    ``workers`` > 1 or ``backend="ray"``: the episodes run as batches (each
+    policy's seeds split into enough batches to keep ``workers`` busy) through
+    :func:`conjugation_env.parallel.run_tasks`; the rows are the same as in
+    one process.  A failed batch raises ``RuntimeError`` with its error.
+    """
     policies = list(dict.fromkeys(policies))
     if REFERENCE not in policies:
         policies.insert(0, REFERENCE)
     seeds = [seed_base + i for i in range(episodes)]
-    if workers > 1:
-        with ProcessPoolExecutor(min(workers, len(policies))) as pool:
-            futs = [pool.submit(run_episodes, env_id, p, seeds, env_kwargs) for p in policies]
-            rows = [r for f in futs for r in f.result()]
-    else:
-        rows = [r for p in policies for r in run_episodes(env_id, p, seeds, env_kwargs)]
+    rows = _run_batches(env_id, policies, seeds, env_kwargs, workers, backend, address)
     summary = summarise(rows, policies)
     out = Path(out)
     table = markdown_table(summary)

@@ -13,7 +13,9 @@ figures; no criterion is tuned to pass.  Every replicate ``k`` (0, 1, ...) of
 every condition uses seed ``seed_base + k`` (the same seeds across the
 conditions of one experiment: common random numbers; the tests still treat
 the conditions as independent samples).  Replicates run in a process pool of
-at most two workers; results do not depend on the number of workers.
+two workers by default (``--workers N``; ``--backend ray [--address ADDR]``
+sends them to Ray, see :mod:`conjugation_env.parallel`); results do not depend
+on the number of workers or the backend.
 
 Statistics: one-sided tests at alpha = 0.05 (scipy.stats): Welch's t-test
 for "A > B" between conditions (Mann-Whitney U reported beside it), a
@@ -144,7 +146,6 @@ import math
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -604,26 +605,31 @@ def _call(fn: Callable, kwargs: dict) -> Any:
     return fn(**kwargs)
 
 
-def _run_tasks(tasks: list, workers: int, echo: Callable[[str], Any]) -> dict[tuple, Any]:
-    """Run every task (longest first), in a pool of ``workers`` processes."""
+def _run_tasks(tasks: list, workers: int, echo: Callable[[str], Any], backend: str = "process",
+               address: str | None = None) -> dict[tuple, Any]:
+    """Run every task (longest first) through :func:`conjugation_env.parallel.run_tasks`
+    (``workers`` at a time, on ``backend``); raise ``RuntimeError`` naming the first
+    simulation that failed (after the others have finished)."""
+    from .parallel import run_tasks
+
     order = sorted(tasks, key=lambda t: -t[3])
     results: dict[tuple, Any] = {}
+    errors: list[str] = []
     total, done, step = len(order), 0, max(1, len(order) // 10)
     t0 = time.perf_counter()
-    if workers <= 1:
-        for key, fn, kwargs, _ in order:
-            results[key] = fn(**kwargs)
-            done += 1
-            if done % step == 0 or done == total:
-                echo(f"  {done}/{total} simulations ({time.perf_counter() - t0:.0f} s)")
-        return results
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(_call, fn, kwargs): key for key, fn, kwargs, _ in order}
-        for fut in as_completed(futures):
-            results[futures[fut]] = fut.result()
-            done += 1
-            if done % step == 0 or done == total:
-                echo(f"  {done}/{total} simulations ({time.perf_counter() - t0:.0f} s)")
+    for oc in run_tasks(_call, [{"fn": fn, "kwargs": kw} for _, fn, kw, _ in order],
+                        backend=backend, workers=workers, address=address):
+        key = order[oc.index][0]
+        if oc.ok:
+            results[key] = oc.value
+        else:
+            errors.append(f"simulation {key} failed: {oc.error}\n{oc.traceback}")
+        done += 1
+        if done % step == 0 or done == total:
+            echo(f"  {done}/{total} simulations ({time.perf_counter() - t0:.0f} s)")
+    if errors:
+        raise RuntimeError(f"{len(errors)} of {total} validation simulations failed; "
+                           f"the first: {errors[0]}")
     return results
 
 
@@ -1254,24 +1260,31 @@ def estimate_seconds(cfg: ValidationConfig, seed_base: int = 0) -> float:
 
 def run_validation(quick: bool, out: Path, seed_base: int = 1000,
                    echo: Callable[[str], Any] = print, *,
+                   workers: int | None = None, backend: str = "process",
+                   address: str | None = None,
                    _config: ValidationConfig | None = None) -> list[dict[str, Any]]:
     """Run the validation experiments; write figures, ``summary.csv``,
     ``summary.md`` and ``results.json`` under ``out``; print the table with
     ``echo``; return the result rows (dicts with :data:`ROW_KEYS`).
 
-    ``quick``: :data:`QUICK` sizes instead of :data:`FULL`.  ``_config``
+    ``quick``: :data:`QUICK` sizes instead of :data:`FULL`.  ``workers``,
+    ``backend``, ``address``: where the simulations run (see
+    :func:`conjugation_env.parallel.run_tasks`; default: the configuration's
+    two local processes; the results do not depend on it).  ``_config``
     (private, for tests): a :class:`ValidationConfig` used instead of both.
     """
     cfg = _config if _config is not None else (QUICK if quick else FULL)
-    cfg = replace(cfg, workers=max(1, min(2, cfg.workers)))
+    cfg = replace(cfg, workers=(max(1, min(2, cfg.workers)) if workers is None
+                                else int(workers)))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     tasks = _tasks(cfg, seed_base)
     est = estimate_seconds(cfg, seed_base)
-    echo(f"validation ({cfg.name}): {len(tasks)} simulations on {cfg.workers} worker(s), "
+    echo(f"validation ({cfg.name}): {len(tasks)} simulations on {cfg.workers} "
+         f"{backend} worker(s), "
          f"estimated {est / 60:.1f} min on an idle 2-core machine; output in {out}")
-    results = _run_tasks(tasks, cfg.workers, echo)
+    results = _run_tasks(tasks, cfg.workers, echo, backend=backend, address=address)
     rows: list[dict[str, Any]] = []
     notes: list[str] = []
     with warnings.catch_warnings():  # empty slices in degenerate (tiny) runs give NaN
