@@ -13,9 +13,12 @@ name           policy
 ``heuristic``  mix when recipient isolation crosses a threshold; flow rises
                with trap segregation
 ``ppo:PATH``   a trained Stable-Baselines3 model (also ``dqn:PATH``, ``sac:PATH``)
+``rllib:PATH`` a trained RLlib checkpoint (:mod:`training.rllib_train`; needs
+               ray[rllib]: :class:`agents.rllib.RLlibPolicy`, imported on use)
 ============== ===========================================================
 
-SB3 model files are loaded with pickle inside SB3: load only trusted files.
+SB3 model files and RLlib checkpoints are loaded with pickle inside those
+libraries: load only trusted files.
 """
 
 from __future__ import annotations

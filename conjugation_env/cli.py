@@ -289,10 +289,28 @@ def params(markdown: bool) -> None:
                                 "help_option_names": []})
 @click.argument("args", nargs=-1, type=click.UNPROCESSED)
 def train(args: tuple[str, ...]) -> None:
-    """Train an SB3 policy: ENV_ID --algo ppo|dqn|sac [...] (python -m training.train -h)."""
-    from training.train import main as train_main
+    """Train a policy: ENV_ID --algo ppo|dqn|sac [...] with SB3 (python -m training.train -h),
+    or ENV_ID --algo ppo --backend rllib [...] with RLlib (python -m training.rllib_train -h)."""
+    argv, backend = list(args), "sb3"
+    for i, a in enumerate(argv):
+        if a == "--backend" and i + 1 < len(argv):
+            backend = argv[i + 1]
+            del argv[i:i + 2]
+            break
+        if a.startswith("--backend="):
+            backend = a.split("=", 1)[1]
+            del argv[i]
+            break
+    if backend == "rllib":
+        from training.rllib_train import main as rllib_main
 
-    train_main(list(args))
+        rllib_main(argv)
+    elif backend == "sb3":
+        from training.train import main as train_main
+
+        train_main(argv)
+    else:
+        raise click.ClickException(f"--backend {backend!r}: expected sb3 (default) or rllib")
 
 
 @main.command()
