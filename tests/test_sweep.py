@@ -250,3 +250,45 @@ def test_parquet_table(tmp_path):
     rows = table(tmp_path / "results.csv")
     assert [r["key"] for r in t] == [r["key"] for r in rows]
     assert [str(r["Y"]) for r in t] == [r["Y"] for r in rows]
+
+
+ENV_KW = {"start_minutes": 10.0, "end_minutes": 30.0, "decision_minutes": 5.0}
+
+
+def _evaluate_rows(tmp_path, name, **kw):
+    from conjugation_env.evaluate import evaluate
+
+    res = evaluate("conjugation_env/Mixing-v0", ["schedule", "random"], episodes=3,
+                   out=tmp_path / name, env_kwargs=ENV_KW, echo=None, **kw)
+    return res["episodes"]
+
+
+def test_evaluate_batches_give_the_serial_rows(tmp_path):
+    pytest.importorskip("gymnasium")
+    serial = _evaluate_rows(tmp_path, "serial")
+    assert [(r["policy"], r["episode"]) for r in serial] == [
+        (p, i) for p in ("untouched", "schedule", "random") for i in range(3)]
+    assert _evaluate_rows(tmp_path, "pool", workers=4) == serial  # 2 batches per policy
+
+
+def test_validate_and_evaluate_on_ray(tmp_path, local_ray):
+    pytest.importorskip("gymnasium")
+    from conjugation_env.validation import ValidationConfig, run_validation
+
+    cfg = ValidationConfig(
+        name="tiny-ray", plain_replicates=2, channel_replicates=1, cross_replicates=1,
+        mixing_replicates=1, pipe_replicates=1, trap_replicates=1, workers=1,
+        experiments=("conjugation",), plain_minutes=60, n_permutations=19)
+    rows = run_validation(False, tmp_path / "v_ray", 11, echo=lambda s: None, _config=cfg,
+                          backend="ray", workers=2)
+    serial = run_validation(False, tmp_path / "v", 11, echo=lambda s: None, _config=cfg)
+    assert rows == serial
+    assert _evaluate_rows(tmp_path, "ray", backend="ray", workers=2) == _evaluate_rows(
+        tmp_path, "serial")
+
+
+@pytest.mark.parametrize("name, runs", [("mixing_protocols.toml", 60),
+                                        ("eight_runs.toml", 8), ("p_d_grid.yaml", 30)])
+def test_example_specs_load(name, runs):
+    spec = load_spec(Path(__file__).parent.parent / "docs" / "sweeps" / name)
+    assert len(spec.runs) == runs
