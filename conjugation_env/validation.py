@@ -605,7 +605,8 @@ def _call(fn: Callable, kwargs: dict) -> Any:
     return fn(**kwargs)
 
 
-def _run_tasks(tasks: list, workers: int, echo: Callable[[str], Any], backend: str = "process",
+def _run_tasks(tasks: list, workers: int | None, echo: Callable[[str], Any],
+               backend: str = "process",
                address: str | None = None) -> dict[tuple, Any]:
     """Run every task (longest first) through :func:`conjugation_env.parallel.run_tasks`
     (``workers`` at a time, on ``backend``); raise ``RuntimeError`` naming the first
@@ -1284,7 +1285,9 @@ def run_validation(quick: bool, out: Path, seed_base: int = 1000,
     echo(f"validation ({cfg.name}): {len(tasks)} simulations on {cfg.workers} "
          f"{backend} worker(s), "
          f"estimated {est / 60:.1f} min on an idle 2-core machine; output in {out}")
-    results = _run_tasks(tasks, cfg.workers, echo, backend=backend, address=address)
+    # on a Ray cluster without --workers: as many at once as the cluster has CPUs
+    pool = None if (backend == "ray" and address and workers is None) else cfg.workers
+    results = _run_tasks(tasks, pool, echo, backend=backend, address=address)
     rows: list[dict[str, Any]] = []
     notes: list[str] = []
     with warnings.catch_warnings():  # empty slices in degenerate (tiny) runs give NaN

@@ -107,3 +107,11 @@ def test_movie_writes_a_gif(tmp_path):
     assert res.exit_code == 0, res.output
     frames = iio.imread(out / "movie.gif", index=None)
     assert frames.shape[0] == 3 and frames.shape[2] == 160  # t = 0, 5, 10 min
+
+
+def test_train_backend_routes_to_rllib_or_refuses():
+    r = CliRunner().invoke(main, ["train", "conjugation_env/Mixing-v0", "--backend", "rllib",
+                                  "--help"])
+    assert r.exit_code == 0 and "--env-runners" in r.output and "--address" in r.output, r.output
+    r = CliRunner().invoke(main, ["train", "conjugation_env/Mixing-v0", "--backend=tf"])
+    assert r.exit_code == 1 and "expected sb3 (default) or rllib" in r.output, r.output
