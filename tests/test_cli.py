@@ -119,3 +119,11 @@ def test_run_accuracy_preset_is_recorded_and_set_wins(tmp_path):
     assert header["parameters"]["iterations"] == 7  # --set wins over it
     res = CliRunner().invoke(main, ["run", "plain", "--accuracy", "ultra", "--no-progress"])
     assert res.exit_code != 0 and "fast" in res.output and "reference" in res.output
+
+
+def test_train_backend_routes_to_rllib_or_refuses():
+    r = CliRunner().invoke(main, ["train", "conjugation_env/Mixing-v0", "--backend", "rllib",
+                                  "--help"])
+    assert r.exit_code == 0 and "--env-runners" in r.output and "--address" in r.output, r.output
+    r = CliRunner().invoke(main, ["train", "conjugation_env/Mixing-v0", "--backend=tf"])
+    assert r.exit_code == 1 and "expected sb3 (default) or rllib" in r.output, r.output
