@@ -11,7 +11,9 @@
 Hyperparameters: ``training/hyperparams/{algo}.yml`` keyed by env id (RL
 Baselines3 Zoo layout); per env: ``n_envs``, ``n_timesteps``, ``policy``,
 ``normalize`` (VecNormalize), ``env_kwargs`` (passed to
-:func:`conjugation_env.envs.make`) and the algorithm's own kwargs.  Command-line
+:func:`conjugation_env.envs.make`), ``initial_action_probs`` (Discrete
+actions: the untrained policy's action probabilities, see
+:func:`set_initial_action_probs`) and the algorithm's own kwargs.  Command-line
 values win over the YAML.
 
 Outputs under ``OUT/<env>/<algo>_seed<S>/``: ``final_model.zip``,
@@ -41,14 +43,39 @@ from typing import Any
 
 import yaml
 
-__all__ = ["train", "load_hyperparams", "main", "TRAIN_SEED_LIMIT", "EVAL_CALLBACK_OFFSET",
-           "HYPERPARAMS_DIR"]
+__all__ = ["train", "load_hyperparams", "set_initial_action_probs", "main", "TRAIN_SEED_LIMIT",
+           "EVAL_CALLBACK_OFFSET", "HYPERPARAMS_DIR"]
 
 TRAIN_SEED_LIMIT = 10_000
 EVAL_CALLBACK_OFFSET = 5_000
 HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
 #: YAML keys that are not the algorithm's constructor kwargs.
-_SCRIPT_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs")
+_SCRIPT_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs",
+                "initial_action_probs")
+
+
+def set_initial_action_probs(model: Any, probs: list[float]) -> None:
+    """Start a Discrete-action policy at the given action probabilities.
+
+    The last layer's bias is set to ``log(probs)`` (and its weights shrunk 100x),
+    so that the untrained policy picks action i with probability ``probs[i]``
+    whatever the observation.  Used for Mixing-v0, where a uniform start mixes
+    at the first decision in most episodes (p = 1/2 per decision) and so never
+    tries a later mix: ``[0.95, 0.05]`` spreads the first mix over the episode.
+    """
+    import torch
+
+    net = getattr(model.policy, "action_net", None)
+    n = getattr(model.action_space, "n", None)
+    if net is None or n is None:
+        raise ValueError("initial_action_probs: only for Discrete action spaces (PPO, A2C)")
+    p = torch.as_tensor(probs, dtype=net.bias.dtype)
+    if p.shape != (n,) or bool((p <= 0).any()) or abs(float(p.sum()) - 1.0) > 1e-6:
+        raise ValueError(f"initial_action_probs={probs!r}: expected {n} positive "
+                         "probabilities summing to 1")
+    with torch.no_grad():
+        net.bias.copy_(torch.log(p))
+        net.weight.mul_(0.01)
 
 
 def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
@@ -158,10 +185,13 @@ def train(env_id: str, algo: str = "ppo", *, timesteps: int | None = None,
     else:
         model = cls(policy, venv, seed=seed, verbose=verbose, device="cpu",
                     tensorboard_log=tb_dir, **algo_kwargs)
+        if hp.get("initial_action_probs") is not None:
+            set_initial_action_probs(model, list(hp["initial_action_probs"]))
 
     config = {"env_id": env_id, "algo": algo, "seed": seed, "n_envs": n_envs,
               "timesteps": timesteps, "normalize": normalize, "policy": policy,
               "env_kwargs": env_kwargs, "algo_kwargs": algo_kwargs, "eval_seed": eval_seed,
+              "initial_action_probs": hp.get("initial_action_probs"),
               "resume": str(resume) if resume else None}
     (run_dir / "config.json").write_text(json.dumps(config, indent=2, default=str) + "\n")
 

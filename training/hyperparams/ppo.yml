@@ -2,7 +2,7 @@
 # n_envs, n_timesteps, policy, normalize and env_kwargs go to PPO(...).
 conjugation_env/Mixing-v0:
   n_envs: 2
-  n_timesteps: 24000    # ~1100 episodes of 22 decisions
+  n_timesteps: 16000    # ~730 episodes of 22 decisions
   policy: MultiInputPolicy
   n_steps: 264          # per env: 12 whole episodes
   batch_size: 132
@@ -13,6 +13,9 @@ conjugation_env/Mixing-v0:
   ent_coef: 0.0         # an entropy bonus pushes p(mix) to 1/2, i.e. mixing at once
   normalize: false
   policy_kwargs: {net_arch: {pi: [64, 64], vf: [64, 64]}}
+  # start at p(mix) = 0.05 per decision, so first mixes spread over the episode; from
+  # the uniform start PPO mixed at the first decision and never found later mixes
+  initial_action_probs: [0.95, 0.05]
 conjugation_env/Flow-v0:
   n_envs: 2
   n_timesteps: 20000    # 800 episodes of 25 decisions
