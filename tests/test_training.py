@@ -149,3 +149,25 @@ def test_train_strains_shared_policy_and_evaluate(tmp_path):
     r = CliRunner().invoke(main, ["train", "strains_v0", "--seed", "10000", "--hyperparams",
                                   str(hp_file), "--out", str(tmp_path)])
     assert r.exit_code != 0 and "training seeds must be in" in str(r.exception)
+
+
+def test_initial_action_probs_sets_the_untrained_policy():
+    import torch
+    from stable_baselines3 import PPO
+
+    from conjugation_env.envs import make
+    from training.train import set_initial_action_probs
+
+    torch.set_num_threads(1)
+    env = make(ENV, **KW)
+    model = PPO("MlpPolicy", env, n_steps=32, batch_size=32, device="cpu", seed=0)
+    set_initial_action_probs(model, [0.95, 0.05])
+    for seed in (10_000, 10_001):
+        obs, _ = env.reset(seed=seed)
+        t, _ = model.policy.obs_to_tensor(obs)
+        probs = model.policy.get_distribution(t).distribution.probs.detach().numpy()[0]
+        assert probs == pytest.approx([0.95, 0.05], abs=0.01)
+    for bad in ([0.5, 0.6], [1.0, 0.0], [1.0]):
+        with pytest.raises(ValueError, match="initial_action_probs"):
+            set_initial_action_probs(model, bad)
+    env.close()
