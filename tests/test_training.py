@@ -171,3 +171,28 @@ def test_initial_action_probs_sets_the_untrained_policy():
         with pytest.raises(ValueError, match="initial_action_probs"):
             set_initial_action_probs(model, bad)
     env.close()
+
+
+def test_export_policy_predicts_the_same_from_a_smaller_file(tmp_path):
+    import numpy as np
+    import torch
+    from stable_baselines3 import PPO
+
+    from conjugation_env.envs import make
+    from training.export import export_policy
+
+    torch.set_num_threads(1)
+    env = make(ENV, **KW)
+    model = PPO("MlpPolicy", env, n_steps=32, batch_size=32, n_epochs=1, device="cpu", seed=0)
+    model.learn(64)  # Adam now holds moment estimates
+    model.save(tmp_path / "full.zip")
+    out = export_policy(tmp_path / "full.zip", tmp_path / "policies" / "small.zip")
+    assert out.stat().st_size < 0.7 * (tmp_path / "full.zip").stat().st_size
+    full, small = PPO.load(tmp_path / "full.zip"), PPO.load(out)
+    for seed in range(3):
+        obs, _ = env.reset(seed=10_000 + seed)
+        t, _ = full.policy.obs_to_tensor(obs)
+        p_full = full.policy.get_distribution(t).distribution.probs.detach().numpy()
+        p_small = small.policy.get_distribution(t).distribution.probs.detach().numpy()
+        assert np.array_equal(p_full, p_small)
+    env.close()
