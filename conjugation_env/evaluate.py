@@ -6,6 +6,12 @@
         --policies untouched,schedule,heuristic,random,ppo:runs/.../best_model.zip \\
         --episodes 15 --seed-base 10000 --out runs/evaluation
 
+``ENV_ID`` ``strains_v0`` (or ``conjugation_env/strains_v0``) evaluates
+policies of the PettingZoo env, one action per strain (:mod:`agents.strains`:
+``untouched`` = the model itself, ``random``, a shared ``ppo:PATH`` from
+``training/train_strains.py`` with ``--env-kwargs '{"flat_obs": true}'``,
+``rllib:PATH``); its ``return`` is the mean over the strains of their returns.
+
 Every policy runs the same episodes: env seeds ``seed_base + i``, i < episodes
 (default ``seed_base`` 10 000: training, :mod:`training.train`, uses seeds
 below 10 000).  Under ``out``: ``episodes.csv`` and ``results.json`` (per
@@ -57,12 +63,46 @@ EPISODE_COLUMNS = ("policy", "episode", "seed", "sim_seed", "final_Y", "return",
                    "mixes", "mix_minutes")
 
 
+#: The ids under which ``evaluate`` takes the PettingZoo strains env.
+STRAINS_IDS = ("strains_v0", "conjugation_env/strains_v0")
+
+
+def _run_strain_episodes(policy: str, seeds: Sequence[int], env_kwargs: dict[str, Any],
+                         first_episode: int) -> list[dict[str, Any]]:
+    from agents.strains import make_strain_agent
+    from conjugation_env import strains_v0
+
+    par = strains_v0.parallel_env(**env_kwargs)
+    agent = make_strain_agent(policy, par)
+    rows = []
+    for i, seed in enumerate(seeds):
+        obs, infos = par.reset(seed=int(seed))
+        agent.reset(seed=int(seed))
+        sim_seed = next(iter(infos.values()))["sim_seed"]
+        returns = dict.fromkeys(par.possible_agents, 0.0)
+        steps = 0
+        while par.agents:
+            actions = {a: agent.act(a, obs[a], infos[a]) for a in par.agents}
+            obs, rewards, _, _, infos = par.step(actions)
+            for a, r in rewards.items():
+                returns[a] += float(r)
+            steps += 1
+        rows.append({"policy": policy, "episode": first_episode + i, "seed": int(seed),
+                     "sim_seed": sim_seed, "final_Y": float(par.sim.Y),
+                     "return": float(np.mean(list(returns.values()))), "steps": steps,
+                     "mixes": 0, "mix_minutes": ""})
+    par.close()
+    return rows
+
+
 def run_episodes(env_id: str, policy: str, seeds: Sequence[int],
                  env_kwargs: dict[str, Any] | None = None, first_episode: int = 0
                  ) -> list[dict[str, Any]]:
     """Run ``policy`` for one episode per env seed; one record per episode (numbered
     from ``first_episode``).  An episode depends only on its seed (``reset(seed=)``
     and ``agent.reset(seed=)``), so batches of seeds can run anywhere."""
+    if env_id in STRAINS_IDS:
+        return _run_strain_episodes(policy, seeds, dict(env_kwargs or {}), first_episode)
     import conjugation_env  # noqa: F401
     from agents import make_agent
     from conjugation_env.envs import make

@@ -89,3 +89,12 @@ def test_strains_parameter_sharing_checkpoint(tmp_path, local_ray):
         assert env.action_space(a).contains(act), (a, act)
     env.step(actions)
     env.close()
+    # and through the evaluate command, against the model's own behaviour
+    from conjugation_env.evaluate import evaluate
+
+    res = evaluate("strains_v0", [f"rllib:{ckpt}"], episodes=2, out=tmp_path / "ev",
+                   env_kwargs={"flat_obs": True, **KW}, echo=None)
+    assert [s["policy"] for s in res["summary"]] == ["untouched", f"rllib:{ckpt}"]
+    assert all(0.0 <= e["final_Y"] <= 1.0 for e in res["episodes"])
+    assert res["pairwise"][0]["wins"] + res["pairwise"][0]["ties"] + \
+        res["pairwise"][0]["losses"] == 2

@@ -146,6 +146,25 @@ def test_train_strains_shared_policy_and_evaluate(tmp_path):
     assert all(0.0 <= y <= 1.0 for y in ev["final_Y_trained"] + ev["final_Y_untouched"])
     assert json.loads((run / "config.json").read_text())["n_agents"] == 2  # plain: 2 strains
     assert "| shared PPO | 2 |" in (run / "evaluation.md").read_text()
+
+    # the same policy and the model's own behaviour through `evaluate`, paired by seed
+    model = run / "final_model.zip"
+    kw = {**hp["env_kwargs"], "flat_obs": True}
+    r = CliRunner().invoke(main, ["evaluate", "strains_v0", "--policies",
+                                  f"untouched,random,ppo:{model}", "--episodes", "2",
+                                  "--out", str(tmp_path / "ev"), "--env-kwargs", json.dumps(kw)])
+    assert r.exit_code == 0, r.output
+    res = json.loads((tmp_path / "ev" / "results.json").read_text())
+    y = {p: [e["final_Y"] for e in res["episodes"] if e["policy"] == p] for p in res["policies"]}
+    assert y["untouched"] == ev["final_Y_untouched"]  # same seeds, same trajectories
+    assert y[f"ppo:{model}"] == ev["final_Y_trained"]
+    assert len(y["random"]) == 2 and all(0.0 <= v <= 1.0 for v in y["random"])
+    assert {(p["policy"], p["reference"]) for p in res["pairwise"]} == {
+        ("random", "untouched"), (f"ppo:{model}", "untouched")}
+    r = CliRunner().invoke(main, ["evaluate", "strains_v0", "--policies", f"ppo:{model}",
+                                  "--episodes", "1", "--out", str(tmp_path / "ev2"),
+                                  "--env-kwargs", json.dumps(hp["env_kwargs"])])
+    assert r.exit_code != 0 and "flat_obs" in str(r.exception) + r.output
     r = CliRunner().invoke(main, ["train", "strains_v0", "--seed", "10000", "--hyperparams",
                                   str(hp_file), "--out", str(tmp_path)])
     assert r.exit_code != 0 and "training seeds must be in" in str(r.exception)

@@ -1,0 +1,129 @@
+"""Policies for the PettingZoo ``strains_v0`` env: one action per strain agent.
+
+Every policy has ``act(agent, observation, info) -> action`` (an action of
+``env.action_space(agent)``) and ``reset(seed=None)``.
+``make_strain_agent(name, par_env)`` builds one by name:
+
+=============== ==========================================================
+name            policy
+=============== ==========================================================
+``untouched``   the model itself: every strain at effort 1, growth 1
+``random``      uniform random actions per agent (seeded: ``seed=``)
+``ppo:PATH``    one SB3 model shared by every agent (``training/train_strains.py``;
+                also ``a2c:PATH``, ...): needs ``flat_obs=True``
+``rllib:PATH``  an RLlib checkpoint (``training/rllib_train.py``, module ``shared``)
+=============== ==========================================================
+
+Model files are loaded with pickle inside SB3 / RLlib: trusted files only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+
+__all__ = ["StrainPolicy", "ModelStrainPolicy", "RandomStrainPolicy", "SharedSB3StrainPolicy",
+           "RLlibStrainPolicy", "make_strain_agent", "STRAIN_BASELINES"]
+
+
+class StrainPolicy:
+    """The interface: ``act(agent, observation, info)`` and ``reset(seed)``."""
+
+    name = "strain_policy"
+
+    def __init__(self, par_env: Any) -> None:
+        self.env = par_env
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start of an episode (stateless policies ignore it)."""
+
+    def act(self, agent: str, observation: Any, info: Mapping[str, Any]) -> np.ndarray:
+        raise NotImplementedError  # pragma: no cover
+
+
+class ModelStrainPolicy(StrainPolicy):
+    """Effort 1 and growth 1 for every strain: the DiSCUS model itself, untouched."""
+
+    name = "untouched"
+
+    def act(self, agent: str, observation: Any, info: Mapping[str, Any]) -> np.ndarray:
+        max_effort = float(self.env.max_effort)
+        return np.array([2.0 / max_effort - 1.0, 1.0], dtype=np.float32)
+
+
+class RandomStrainPolicy(StrainPolicy):
+    """Uniform random actions from its own generator; ``reset(seed)`` reseeds it."""
+
+    name = "random"
+
+    def __init__(self, par_env: Any, seed: int | None = 0) -> None:
+        super().__init__(par_env)
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self, seed: int | None = None) -> None:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed if self.seed is None else [self.seed, seed])
+
+    def act(self, agent: str, observation: Any, info: Mapping[str, Any]) -> np.ndarray:
+        space = self.env.action_space(agent)
+        return self.rng.uniform(space.low, space.high).astype(space.dtype)
+
+
+class SharedSB3StrainPolicy(StrainPolicy):
+    """One SB3 model for every agent: ``model.predict(obs, deterministic=True)``."""
+
+    def __init__(self, par_env: Any, path: str, algo: str = "ppo") -> None:
+        from .sb3 import _algo_class
+
+        super().__init__(par_env)
+        if not getattr(par_env, "flat_obs", False):
+            raise ValueError(f"{algo}:{path}: shared SB3 strain policies are trained on "
+                             "flat_obs=True (SuperSuit needs Box observations): evaluate "
+                             "with --env-kwargs '{\"flat_obs\": true}'")
+        self.name = f"{algo}:{path}"
+        self.model = _algo_class(algo).load(path, device="cpu")
+
+    def act(self, agent: str, observation: Any, info: Mapping[str, Any]) -> np.ndarray:
+        space = self.env.action_space(agent)
+        action, _ = self.model.predict(observation, deterministic=True)
+        return np.clip(np.asarray(action, dtype=space.dtype).reshape(space.shape),
+                       space.low, space.high)
+
+
+class RLlibStrainPolicy(StrainPolicy):
+    """An RLlib checkpoint's module (default ``shared``) acting for every agent."""
+
+    def __init__(self, par_env: Any, path: str, module_id: str | None = None) -> None:
+        from .rllib import RLlibPolicy
+
+        super().__init__(par_env)
+        agent = par_env.possible_agents[0]
+        self.inner = RLlibPolicy(path, env=SimpleNamespace(
+            action_space=par_env.action_space(agent)), module_id=module_id)
+        self.name = self.inner.name
+
+    def act(self, agent: str, observation: Any, info: Mapping[str, Any]) -> np.ndarray:
+        return self.inner.act(observation, info)
+
+
+STRAIN_BASELINES = {"untouched": ModelStrainPolicy, "random": RandomStrainPolicy}
+
+
+def make_strain_agent(name: str, par_env: Any, **kw: Any) -> StrainPolicy:
+    """A strain policy by name (see the module docstring)."""
+    from .sb3 import ALGOS
+
+    if name in STRAIN_BASELINES:
+        return STRAIN_BASELINES[name](par_env, **kw)
+    algo, sep, path = name.partition(":")
+    if sep and path and algo.lower() == "rllib":
+        return RLlibStrainPolicy(par_env, path, **kw)
+    if sep and path and algo.lower() in ALGOS:
+        return SharedSB3StrainPolicy(par_env, path, algo=algo.lower(), **kw)
+    raise ValueError(f"unknown strain agent {name!r}: expected one of "
+                     f"{', '.join(STRAIN_BASELINES)}, ALGO:PATH with ALGO in "
+                     f"{', '.join(ALGOS)}, or rllib:PATH")
