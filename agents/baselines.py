@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["Policy", "UntouchedPolicy", "ConstantPolicy", "SchedulePolicy", "RandomPolicy",
-           "HeuristicPolicy", "isolation_index", "PAPER_MIX_MINUTES"]
+           "HeuristicPolicy", "isolation_index", "episode_rng", "PAPER_MIX_MINUTES"]
 
 #: The paper's mixing time (Fig. 5): mix once at 420 min, read Y at 560 min.
 PAPER_MIX_MINUTES = 420.0
@@ -156,6 +156,13 @@ class SchedulePolicy(Policy):
         return self.encode(self.flow_at(minutes) if self.controls_flow else None, mix=mix)
 
 
+def episode_rng(policy_seed: int | None, episode_seed: int) -> np.random.Generator:
+    """A random policy's generator for one episode: from its own seed and the
+    episode's (the episode's alone when the policy has none)."""
+    return np.random.default_rng(episode_seed if policy_seed is None
+                                 else [policy_seed, episode_seed])
+
+
 class RandomPolicy(Policy):
     """Uniform random actions from its own generator: ``reset(seed)`` reseeds it
     (``reset()`` without a seed continues the stream), so a seed fixes the actions."""
@@ -169,7 +176,7 @@ class RandomPolicy(Policy):
 
     def reset(self, seed: int | None = None) -> None:
         if seed is not None:
-            self.rng = np.random.default_rng(seed if self.seed is None else [self.seed, seed])
+            self.rng = episode_rng(self.seed, seed)
 
     def act(self, observation: Any, info: Mapping[str, Any]) -> Any:
         space = self.action_space

@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from .baselines import episode_rng
+
 __all__ = ["StrainPolicy", "ModelStrainPolicy", "RandomStrainPolicy", "SharedSB3StrainPolicy",
            "RLlibStrainPolicy", "make_strain_agent", "STRAIN_BASELINES"]
 
@@ -66,7 +68,7 @@ class RandomStrainPolicy(StrainPolicy):
 
     def reset(self, seed: int | None = None) -> None:
         if seed is not None:
-            self.rng = np.random.default_rng(seed if self.seed is None else [self.seed, seed])
+            self.rng = episode_rng(self.seed, seed)
 
     def act(self, agent: str, observation: Any, info: Mapping[str, Any]) -> np.ndarray:
         space = self.env.action_space(agent)
