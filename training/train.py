@@ -54,6 +54,29 @@ _SCRIPT_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs",
                 "initial_action_probs")
 
 
+def set_torch_threads(n: int | None) -> None:
+    """torch's intra-op threads in this process (None: leave torch's default)."""
+    if n is not None:
+        import torch
+
+        torch.set_num_threads(int(n))
+
+
+def learner_logging(run_dir: Path, progress_bar: bool, echo) -> tuple[str | None, bool]:
+    """``(tensorboard_log, progress_bar)`` for SB3: ``run_dir/tb`` if tensorboard is
+    installed, and the progress bar only if tqdm and rich are (each absence said)."""
+    tb_dir = None
+    if importlib.util.find_spec("tensorboard") is not None:
+        tb_dir = str(run_dir / "tb")
+    else:
+        echo("tensorboard is not installed: no TensorBoard logs (pip install tensorboard)")
+    if progress_bar and (importlib.util.find_spec("tqdm") is None
+                         or importlib.util.find_spec("rich") is None):
+        echo("the progress bar needs tqdm and rich: disabled (pip install tqdm rich)")
+        progress_bar = False
+    return tb_dir, progress_bar
+
+
 def set_initial_action_probs(model: Any, probs: list[float]) -> None:
     """Start a Discrete-action policy at the given action probabilities.
 
@@ -126,10 +149,7 @@ def train(env_id: str, algo: str = "ppo", *, timesteps: int | None = None,
 
     from agents.sb3 import _algo_class, find_vecnormalize
 
-    if torch_threads is not None:
-        import torch
-
-        torch.set_num_threads(int(torch_threads))
+    set_torch_threads(torch_threads)
     algo = algo.lower()
     hp = dict(hyperparams) if hyperparams is not None else load_hyperparams(
         algo, env_id, hyperparams_path)
@@ -168,15 +188,7 @@ def train(env_id: str, algo: str = "ppo", *, timesteps: int | None = None,
             venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
         eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
 
-    tb_dir = None
-    if importlib.util.find_spec("tensorboard") is not None:
-        tb_dir = str(run_dir / "tb")
-    else:
-        echo("tensorboard is not installed: no TensorBoard logs (pip install tensorboard)")
-    if progress_bar and (importlib.util.find_spec("tqdm") is None
-                         or importlib.util.find_spec("rich") is None):
-        echo("the progress bar needs tqdm and rich: disabled (pip install tqdm rich)")
-        progress_bar = False
+    tb_dir, progress_bar = learner_logging(run_dir, progress_bar, echo)
 
     cls = _algo_class(algo)
     if resume:

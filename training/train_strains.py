@@ -21,7 +21,8 @@ envs need Box observations).  Outputs under ``OUT/strains_v0/ppo_seed<S>/``:
 ``final_model.zip``, ``checkpoints/``, ``config.json``, TensorBoard logs in
 ``tb/`` (when tensorboard is installed), and ``evaluation.json`` /
 ``evaluation.md``: the final colony Y of the shared policy against the model's
-own behaviour (every strain at effort 1, growth 1) on held-out seeds
+own behaviour (``return_trained``: the policy's return per episode, mean over
+the strains) (every strain at effort 1, growth 1) on held-out seeds
 (>= 10 000, paired by seed).  Training seeds the env with ``seed`` (< 10 000).
 
 SB3 model files are pickles: load only trusted files.
@@ -30,9 +31,7 @@ SB3 model files are pickles: load only trusted files.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
-import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -40,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from .train import TRAIN_SEED_LIMIT, load_hyperparams
+from .train import TRAIN_SEED_LIMIT, learner_logging, load_hyperparams, set_torch_threads
 
 __all__ = ["train_strains", "evaluate_strains", "main", "ENV_ID"]
 
@@ -68,52 +67,25 @@ def _vec_env(env_kwargs: dict[str, Any], n_envs: int, seed: int):
     return VecMonitor(vec)
 
 
-def model_action(par_env: Any) -> np.ndarray:
-    """The action that reproduces the model itself: effort 1, growth 1."""
-    max_effort = float(par_env.max_effort)
-    return np.array([2.0 / max_effort - 1.0, 1.0], dtype=np.float32)
-
-
-def _episode(par_env: Any, seed: int, act: Callable[[str, np.ndarray], np.ndarray]) -> dict:
-    obs, _ = par_env.reset(seed=seed)
-    returns = dict.fromkeys(par_env.possible_agents, 0.0)
-    infos: dict[str, Any] = {}
-    while par_env.agents:
-        actions = {a: act(a, obs[a]) for a in par_env.agents}
-        obs, rewards, _, _, infos = par_env.step(actions)
-        for a, r in rewards.items():
-            returns[a] += float(r)
-    return {"final_Y": float(par_env.sim.Y), "returns": returns}
-
-
 def evaluate_strains(model_path: str | Path, *, episodes: int = 15, seed_base: int = 10_000,
                      env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Final Y of the shared policy and of the model's own behaviour, paired by seed."""
-    from scipy import stats
-    from stable_baselines3 import PPO
+    """Final Y of the shared policy and of the model's own behaviour, paired by seed
+    (the episodes and statistics of :mod:`conjugation_env.evaluate`)."""
+    from conjugation_env.evaluate import STRAINS_IDS, pairwise, run_episodes
 
-    model = PPO.load(model_path, device="cpu")
-    par = _parallel_env(dict(env_kwargs or {}))
-    base = model_action(par)
+    kw = {**(env_kwargs or {}), "flat_obs": True}
     seeds = [seed_base + i for i in range(episodes)]
-    trained = [_episode(par, s, lambda a, o: model.predict(o, deterministic=True)[0])
-               for s in seeds]
-    untouched = [_episode(par, s, lambda a, o: base) for s in seeds]
-    par.close()
-    yt = np.array([e["final_Y"] for e in trained])
-    yu = np.array([e["final_Y"] for e in untouched])
-    d = yt - yu
-    n = len(d)
-    half = float(stats.t.ppf(0.975, n - 1) * d.std(ddof=1) / math.sqrt(n)) if n > 1 else 0.0
-    wilcoxon = (float(stats.wilcoxon(d, alternative="greater").pvalue)
-                if n > 1 and np.any(d != 0) else None)
-    return {"seeds": seeds, "final_Y_trained": yt.tolist(), "final_Y_untouched": yu.tolist(),
-            "mean_trained": float(yt.mean()), "mean_untouched": float(yu.mean()),
-            "mean_diff": float(d.mean()), "ci95": [float(d.mean()) - half,
-                                                   float(d.mean()) + half],
-            "wins": int((d > 0).sum()), "losses": int((d < 0).sum()),
-            "wilcoxon_p": wilcoxon,
-            "returns_trained": [e["returns"] for e in trained]}
+    trained_name = f"ppo:{model_path}"
+    untouched = run_episodes(STRAINS_IDS[0], "untouched", seeds, kw)
+    trained = run_episodes(STRAINS_IDS[0], trained_name, seeds, kw)
+    pair = pairwise(untouched + trained, [trained_name], ["untouched"])[0]
+    yt = [e["final_Y"] for e in trained]
+    yu = [e["final_Y"] for e in untouched]
+    return {"seeds": seeds, "final_Y_trained": yt, "final_Y_untouched": yu,
+            "mean_trained": float(np.mean(yt)), "mean_untouched": float(np.mean(yu)),
+            "mean_diff": pair["mean_diff"], "ci95": [pair["ci95_low"], pair["ci95_high"]],
+            "wins": pair["wins"], "losses": pair["losses"], "wilcoxon_p": pair["wilcoxon_p"],
+            "return_trained": [e["return"] for e in trained]}
 
 
 def _markdown(ev: dict[str, Any]) -> str:
@@ -144,10 +116,7 @@ def train_strains(*, timesteps: int | None = None, n_envs: int | None = None, se
 
     from conjugation_env.sim.io import atomic_write_text
 
-    if torch_threads is not None:
-        import torch
-
-        torch.set_num_threads(int(torch_threads))
+    set_torch_threads(torch_threads)
     hp = dict(hyperparams) if hyperparams is not None else load_hyperparams(
         "ppo", ENV_ID, hyperparams_path)
     n_envs = int(n_envs if n_envs is not None else hp.get("n_envs", 1))
@@ -164,12 +133,7 @@ def train_strains(*, timesteps: int | None = None, n_envs: int | None = None, se
     run_dir.mkdir(parents=True, exist_ok=True)
     set_random_seed(seed)
     vec = _vec_env(env_kwargs, n_envs, seed)
-    tb_dir = str(run_dir / "tb") if importlib.util.find_spec("tensorboard") else None
-    if tb_dir is None:
-        echo("tensorboard is not installed: no TensorBoard logs (pip install tensorboard)")
-    if progress_bar and importlib.util.find_spec("rich") is None:
-        echo("the progress bar needs tqdm and rich: disabled (pip install tqdm rich)")
-        progress_bar = False
+    tb_dir, progress_bar = learner_logging(run_dir, progress_bar, echo)
     model = PPO(hp.get("policy", "MlpPolicy"), vec, verbose=verbose, device="cpu",
                 tensorboard_log=tb_dir, **algo_kwargs)
     config = {"env_id": ENV_ID, "algo": "ppo", "seed": seed, "n_envs": n_envs,
