@@ -130,6 +130,12 @@ class Parameters:
     flow_drag: float = _p(1.0, "Rate at which a cell's velocity relaxes toward "
                           "the local fluid velocity", "1/time unit", lo=0.0,
                           paper=False)
+    flow_compression: float = _p(0.2, "Compression guard of the flow: a cell with a "
+                                 "contact deeper than this fraction of the cell width "
+                                 "2*width is not pushed by the fluid in that iteration "
+                                 "(pymunk's contacts give way under a steady drag)",
+                                 "fraction of 2*width", lo=0.0, lo_open=True,
+                                 paper=False)
     flow_grid: float = _p(2.5, "Grid spacing of the Stokes flow solve",
                           "lattice units", lo=0.0, lo_open=True, paper=False)
     # --- physics ----------------------------------------------------------
@@ -140,8 +146,14 @@ class Parameters:
     bac_mass: float = _p(10.0, "Mass of a cell at birth length (constant "
                          "density: mass grows with area)", "mass units",
                          lo=0.0, lo_open=True)
-    bac_friction: float = _p(10.0, "Coulomb friction coefficient between cells",
-                             "", lo=0.0)
+    bac_friction: float = _p(10.0, "Coulomb friction coefficient of a cell's shape "
+                             "(pymunk multiplies the two shapes' values: two cells "
+                             "touch with bac_friction**2)", "", lo=0.0)
+    wall_friction: float = _p(1.0, "Coulomb friction coefficient between a cell and "
+                              "a wall or column. Above 4/3 (the Painleve bound of a "
+                              "uniform rod) a rod sliding along a wall can jam, and "
+                              "pymunk's solver then lets it sink into the wall", "",
+                              lo=0.0, paper=False)
     damping: float = _p(0.3, "Fraction of velocity a cell keeps after one time "
                         "unit (pymunk Space.damping); cells on a surface are "
                         "overdamped. Not in the paper's table", "fraction per time unit",
@@ -175,6 +187,12 @@ class Parameters:
                 f"length={self.length:g} must be greater than 2*width="
                 f"{2 * self.width:g}: a rod is at least as long as it is wide "
                 "(accepted: length in (2*width, inf))")
+        if self.bac_friction == 0 and self.wall_friction != 0:
+            raise ParameterError(
+                f"wall_friction={self.wall_friction:g} needs bac_friction > 0: pymunk "
+                "multiplies the cell's and the wall's frictions, so with bac_friction=0 "
+                "every wall contact is frictionless (accepted: wall_friction = 0 when "
+                "bac_friction = 0)")
 
     # --- derived ------------------------------------------------------
     @property

@@ -142,6 +142,9 @@ class Simulator:
             self.flow_field = FlowField.for_scene(scene, self.params.flow_grid)
             self.set_flow_strength(self.params.flow_strength)
         self._substeps_now = self.params.substeps
+        #: Substeps of the last physics step: the next one takes at least half as
+        #: many (see :meth:`_physics`).
+        self.last_substeps = self.params.substeps
         #: Whether the division stage must test every row this iteration even off a
         #: growth tick (set at start and whenever a pilus is removed).
         self._division_due = True
@@ -151,6 +154,8 @@ class Simulator:
         #: of 2 on h, stiffer pili make the physics substep automatically.
         self.pilus_substeps = self._pilus_substeps()
         self._fluid: np.ndarray | None = None  # fluid velocity at the cells, this iteration
+        #: Rows the fluid does not push this iteration (flow compression guard).
+        self._shielded: np.ndarray | None = None
         #: Physics substeps taken so far (more than iterations*substeps if the
         #: flow forced extra ones).
         self.substeps_taken = 0
@@ -207,11 +212,19 @@ class Simulator:
         that pymunk's velocity update gives ``u + (v - u)*e``: the surface
         friction and the drag relax a cell toward the moving fluid, not toward
         rest.  (Forces act after pymunk has moved the bodies with their
-        previous velocity, as its own damping does.)
+        previous velocity, as its own damping does.)  A cell shielded by the
+        flow's compression guard (see :meth:`_apply_flow`) gets no force: only
+        the surface friction acts on it, as without a flow.
         """
         sub, fluid, world = self._substeps_now, self._fluid, self.world
         if self._springs and self.pilus_substeps > sub:
             sub = self.pilus_substeps
+        # pymunk warm-starts each contact with its last impulse scaled by the ratio
+        # of the new step to the old: a jump from 13 substeps to 1 kicked resting
+        # cells 13-fold (measured: 0.73 cell widths of overlap at 10x flow).  The
+        # substep length therefore at most doubles from one iteration to the next.
+        sub = max(sub, (self.last_substeps + 1) // 2)
+        self.last_substeps = sub
         if fluid is None:
             world.step(sub)
         else:
@@ -220,11 +233,13 @@ class Simulator:
             d = p.damping ** h
             e = d * math.exp(-p.flow_drag * h)
             mass = world.rod_mass(p.length + self.cells.elongation)[:, None]
+            if self._shielded is not None:
+                mass[self._shielded] = 0.0
             push = mass * fluid * ((1.0 - e) / h)
             for _ in range(sub):
                 world.set_forces(mass * world.velocities() * ((e - d) / h) + push)
                 world.step(1, dt=h)
-            self._fluid = None
+            self._fluid = self._shielded = None
         self.substeps_taken += sub
         self._substeps_now = self.params.substeps
 
@@ -488,10 +503,10 @@ class Simulator:
     def set_flow_strength(self, strength: float) -> None:
         """Set the mean inlet speed (lattice units per minute); takes effect at once.
 
-        Any finite strength >= 0 is accepted: when the flow carries a cell
-        further than one cell radius (``width``) in a physics substep, far
-        enough to jump a wall, that iteration's physics is split into more
-        substeps automatically (see :attr:`substeps_taken`).
+        Any finite strength >= 0 is accepted: when the flow would carry any point
+        of a cell further than half a cell radius (``width / 2``) in a physics
+        substep, that iteration's physics is split into more substeps
+        automatically (see :meth:`_apply_flow` and :attr:`substeps_taken`).
         """
         if self.flow_field is None:
             raise ValueError("this scene has no flow effect")
@@ -502,20 +517,42 @@ class Simulator:
 
     def _apply_flow(self) -> None:
         """Sample the fluid velocity at every cell (bulk) for this iteration's physics,
-        and ask for more substeps if a cell would move more than ``width`` in one.
+        and ask for more substeps if any point of a cell would move more than
+        ``width / 2`` in one.
+
+        A cell's fastest point moves at its centre's speed (the larger of its own
+        and the fluid's, toward which it relaxes) plus ``|angular velocity|`` times
+        its half-length (the tips).  With at most ``width / 2`` per substep, two
+        cells closing head-on start a contact at most ``width`` (half a cell width)
+        deep: pymunk has no swept collisions, so the first contact it sees is
+        already that deep.
 
         The cells' velocity is then relaxed toward the fluid's in every physics
         substep (see :meth:`_physics`): the surface friction (``damping``) acts
         relative to the moving fluid, plus an extra drag ``flow_drag``.
+
+        Compression guard: a cell with a contact deeper than ``flow_compression``
+        cell widths is not pushed by the fluid in this iteration.  pymunk's
+        contacts give way under a steady load (a pile of rods pressed by the
+        drag into a trap wall reached 0.93 cell widths of overlap at 10x flow);
+        at the scenes' own flows the guard holds about 1 cell in 5000 per
+        iteration.
         """
         if self.cells.n == 0 or self.flow_strength == 0.0:
             return
         world, p = self.world, self.params
-        self._fluid = self.flow_field.velocity(world.positions()) * self._flow_scale
+        fluid = self.flow_field.velocity(world.positions()) * self._flow_scale
+        self._fluid = fluid
+        ra, rb, depth = world.contacts()
+        deep = depth > p.flow_compression * 2 * p.width
+        if deep.any():
+            rows = np.concatenate([ra[deep], rb[deep]])
+            self._shielded = np.unique(rows[rows >= 0])
         v = world.velocities()
-        fastest = math.sqrt(max(float((self._fluid * self._fluid).sum(axis=1).max()),
-                                float((v * v).sum(axis=1).max())))
-        need = math.ceil(fastest * p.pymunk_steps / p.width)
+        centre = np.sqrt(np.maximum((fluid * fluid).sum(axis=1), (v * v).sum(axis=1)))
+        tips = np.abs(world.angular_velocities()) * (0.5 * (p.length + self.cells.elongation))
+        fastest = float((centre + tips).max())
+        need = math.ceil(fastest * p.pymunk_steps / (0.5 * p.width))
         if need > self._substeps_now:
             self._substeps_now = need
 

@@ -41,7 +41,7 @@ __all__ = ["SnapshotError", "FORMAT", "FORMAT_VERSION", "snapshot_state", "save_
            "load_snapshot", "restore_state", "rebuild"]
 
 FORMAT = "conjugation_env.snapshot"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 class SnapshotError(ValueError):
@@ -76,7 +76,8 @@ def snapshot_state(sim, extra: Mapping[str, Any] | None = None
                                                if dataclasses.is_dataclass(sim.program)
                                                else None),
         "timings": sim.timings, "flow_strength": sim.flow_strength,
-        "substeps_taken": sim.substeps_taken, "mix_schedule": list(sim.mix_schedule),
+        "substeps_taken": sim.substeps_taken, "last_substeps": sim.last_substeps,
+        "mix_schedule": list(sim.mix_schedule),
         "mixes": sim.mixes, "strain_conjugation": sim.strain_conjugation.tolist(),
         "strain_growth": sim.strain_growth.tolist(),
         "conjugations_by_strain": sim.conjugations_by_strain.tolist(),
@@ -150,6 +151,7 @@ def restore_state(meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
         if sim.flow_field is not None:
             sim.set_flow_strength(float(meta["flow_strength"]))
         sim.substeps_taken = int(meta["substeps_taken"])
+        sim.last_substeps = int(meta["last_substeps"])
         sim.mixes = int(meta["mixes"])
         sim.conjugations_by_strain[:] = meta["conjugations_by_strain"]
         for k, (c, g) in enumerate(zip(meta["strain_conjugation"], meta["strain_growth"],

@@ -47,13 +47,17 @@ class World:
                                   else pymunk.SolverMode.BASELINE)
         self.static_id = self.space.static_body.id
         self.walls: list[pymunk.Shape] = []
+        # pymunk multiplies the two shapes' frictions: a wall shape gets the share
+        # that makes a cell-wall contact's coefficient wall_friction
+        wall_share = (params.wall_friction / params.bac_friction if params.bac_friction
+                      else 0.0)
         for w in scene.walls:
             s = pymunk.Segment(self.space.static_body, w.a, w.b, w.radius)
-            s.friction = params.bac_friction
+            s.friction = wall_share
             self.walls.append(s)
         for o in scene.obstacles:
             s = pymunk.Circle(self.space.static_body, o.radius, o.center)
-            s.friction = params.bac_friction
+            s.friction = wall_share
             self.walls.append(s)
         if self.walls:
             self.space.add(*self.walls)

@@ -99,6 +99,7 @@ def full_state(sim: Simulator) -> dict[str, Any]:
         "iteration": sim.iteration, "conjugations": sim.conjugations,
         "rng": repr(sim.rng.bit_generator.state),
         "n_constraints": len(w.space.constraints),
+        "substeps_taken": sim.substeps_taken, "last_substeps": sim.last_substeps,
     }
     out.update(sim.cells.to_arrays("cell_"))
     out.update(sim.ledger.to_arrays("ledger_"))

@@ -77,6 +77,51 @@ def test_strong_flow_substeps_instead_of_jumping_walls():
     sim.check_invariants()
 
 
+def test_substeps_fall_by_at_most_half_from_one_iteration_to_the_next():
+    """pymunk scales each contact's warm-start impulse by new_dt/old_dt: the substep
+    count may halve from one iteration to the next, never fall faster."""
+    sim = channel_sim(effects=("flow", "growth"), strength=600.0)
+    for x in (50, 62, 74):
+        sim.add_cell(x, 35, 0.0, RECIPIENT)
+    sim.run(5)
+    before = sim.substeps_taken
+    sim.step()
+    many = sim.substeps_taken - before
+    assert many >= 8
+    sim.set_flow_strength(0.0)
+    counts = []
+    for _ in range(12):
+        before = sim.substeps_taken
+        sim.step()
+        counts.append(sim.substeps_taken - before)
+    assert counts[-1] == 1
+    for a, b in zip([many] + counts[:-1], counts, strict=True):
+        assert b >= (a + 1) // 2
+
+
+def test_the_fluid_does_not_push_cells_pressed_deep_into_a_contact():
+    """Flow compression guard: two cells overlapping by more than flow_compression
+    cell widths get no force from the fluid in that iteration (the contact pushes
+    them apart sideways); a free cell beside them is carried downstream."""
+    sim = channel_sim(strength=200.0)
+    sim.add_cell(100, 30, 0.0, RECIPIENT)
+    sim.add_cell(100, 36, 0.0, RECIPIENT)  # 6 apart, 10 wide: 0.4 cell widths deep
+    sim.add_cell(300, 35, 0.0, RECIPIENT)
+    sim.world.step(1, dt=1e-9)  # let pymunk see the contact
+    sim.step()
+    v = sim.world.velocities()
+    assert v[2, 0] > 10.0
+    assert abs(v[0, 0]) < 1e-6 * v[2, 0] and abs(v[1, 0]) < 1e-6 * v[2, 0]
+    xy = sim.world.positions()
+    assert xy[1, 1] - xy[0, 1] > 6.0  # the contact separates them
+    loose = channel_sim(strength=200.0, flow_compression=0.5)
+    for x, y in ((100, 30), (100, 36), (300, 35)):
+        loose.add_cell(x, y, 0.0, RECIPIENT)
+    loose.world.step(1, dt=1e-9)
+    loose.step()
+    assert loose.world.velocities()[0, 0] > 0.5 * loose.world.velocities()[2, 0]
+
+
 def test_absent_flow_effect_builds_no_field():
     sim = channel_sim(effects=("growth",))
     assert sim.flow_field is None

@@ -100,6 +100,17 @@ def test_rod_shorter_than_its_width_refused(width, length):
     Parameters(width=width, length=2 * width + 0.5)  # just longer is fine
 
 
+def test_wall_friction_needs_cell_friction():
+    """pymunk multiplies the two shapes' frictions: without cell friction no wall
+    friction can be had, so asking for it is refused rather than silently lost."""
+    msg = _refused("wall_friction", "wall_friction = 0 when bac_friction = 0",
+                   bac_friction=0.0, wall_friction=1.0)
+    assert "bac_friction" in msg
+    Parameters(bac_friction=0.0, wall_friction=0.0)
+    _refused("wall_friction", "[0, inf)", wall_friction=-0.5)
+    _refused("flow_compression", "(0, inf)", flow_compression=0.0)
+
+
 def test_constructor_validates_too():
     with pytest.raises(ParameterError, match=r"p_d.*\[0, 1\]"):
         Parameters(p_d=3.0)

@@ -130,21 +130,53 @@ def test_traps_at_10x_flow_substeps_and_never_crosses_a_wall():
     assert sim.substeps_taken > 1.5 * sim.iteration
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "FINDING flow (simulator.py _apply_flow/_physics, not growth): at 10x flow a rod "
-    "tumbling in the main channel is dragged along the bottom wall at ~350 units/time "
-    "(fluid sampled at its centre, 322) and digs its end into the wall: overlap_max "
-    "0.87 with one contact, the wall (growth off and no pili: still 0.87; with them "
-    "0.73, a pilus pair swept together in a trap).  The substep rule bounds the "
-    "centre's move per substep, not the tips' (angular velocity); the compression "
-    "guard cannot help, nothing is squeezed by growth"))
-def test_traps_at_10x_flow_keeps_every_cell_in_the_domain():
-    """Limit: wash-out at open boundaries.  A cell carried past an open end may be
-    outside the domain for one check (washed out at the next iteration), never at two
-    checks in a row."""
-    sim = shipped("traps", flow_strength=400.0)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_traps_at_10x_flow_keeps_every_cell_in_the_domain(seed):
+    """Limits: flow substeps (no point of a cell moves more than width/2 in a substep),
+    the substep length at most doubling between iterations, wall friction below the
+    Painleve bound, and the flow's compression guard.  Traps at 10x flow, checked at
+    every iteration for 2000 iterations: no centre crosses a wall, overlap_max <= 0.6
+    (measured over seeds 0-9: 0.19-0.56).  Before those four, 0.73 (a 13-fold
+    warm-start kick when 13 substeps fell to 1), 1.14 with a centre in the wall (a rod
+    sliding at 350 units/time jammed against the wall with friction 100) and 0.93 (a
+    pile pressed into a trap wall by the drag).  A cell carried past an open end may be
+    outside the domain for one check (washed out at the next), never two in a row."""
+    sim = shipped("traps", seed=seed, flow_strength=400.0)
     chk = InvariantChecker(sim, TRAPS, overlap_bound=0.6, escape_grace=True)
-    chk.run(1500, every=1)
+    chk.run(2000, every=1)
+    assert sim.substeps_taken > 5 * sim.iteration
+    assert sim.ledger.counts()["washed_out"] > 40
+
+
+def test_a_rod_sliding_fast_along_a_wall_stays_out_of_it():
+    """Limit: wall friction.  The rod that sank into the traps' bottom wall at 10x flow
+    (1.14 cell widths; its state at iteration 1212, seed 0), alone in a box: it arrives
+    at 358 units/time along the wall and 94 into it, spinning at 5.5 rad/time.  With
+    the cell-wall friction of 100 (bac_friction 10 on both shapes, as before) pymunk's
+    solver gives the contact no impulse at all and the rod sinks 1.2 cell widths in
+    with every substep bounded; at the default wall_friction 1 (below the Painleve
+    bound 4/3) it bounces off."""
+    def run(wall_friction):
+        data = scene_mapping(["growth"], width=2000, height=200,
+                             walls=[{"points": [[0, 0], [2000, 0]], "radius": 5.0}],
+                             parameters={"wall_friction": wall_friction})
+        sim = Simulator(scene_from_mapping(data), seed=0)
+        sim.add_cell(358.6167655, 15.2657356, 19.166777754, 1, elongation=(7, 8))
+        body = sim.world.bodies[0]
+        body.velocity = (358.29647175, -94.13452289)
+        body.angular_velocity = 5.483597549
+        deepest = 0.0
+        for _ in range(16 * 3):
+            sim.world.step(1, dt=sim.params.pymunk_steps / 16)
+            _, _, depth = sim.world.contacts()
+            deepest = max(deepest, float(depth.max()) if len(depth) else 0.0)
+        return deepest / (2 * sim.params.width), float(sim.world.positions()[0, 1])
+
+    jammed, _ = run(100.0)
+    assert jammed > 1.0  # the failure this default avoids, still there at friction 100
+    deepest, y = run(1.0)
+    assert deepest < 0.3
+    assert y > 5.0
 
 
 # --- stiff pili ---------------------------------------------------------------------
@@ -175,6 +207,32 @@ def test_1000x_stiff_pili_in_a_conjugating_colony():
     assert fastest < 200.0
 
 
+@pytest.mark.parametrize("seed", [0, 4])
+def test_1000x_stiff_pili_overlap_only_while_a_pilus_pulls(seed):
+    """Limit: a pilus joins the two centres with rest length 10, one cell width, so it
+    pulls two cells that lie end to end or crossed into each other.  At 1000x the
+    reference stiffness that pull (10^4 per unit of stretch) overpowers the contact:
+    checked at every iteration over 400, overlaps reach 0.78 (seed 0) and 1.16 cell
+    widths (seed 4) for 1-4 iterations while a pilus pulls, and stay <= 0.19 whenever
+    no pilus is active.  Bounds: 1.5 while pulling, at most 10 iterations above 0.6,
+    0.6 without a pilus."""
+    sim = shipped("mixing", seed=seed, spring_stiffness=10_000.0, p_d=0.05,
+                  cell_infancy=0.0, c_time=60)
+    chk = InvariantChecker(sim, [(5.0, 5.0, 505.0, 505.0)], overlap_bound=1.5)
+    deep, free_worst = 0, 0.0
+    for _ in range(400):
+        sim.step()
+        chk.check()
+        _, _, depth = sim.world.contacts()
+        overlap = float(depth.max()) / (2 * sim.params.width) if len(depth) else 0.0
+        deep += overlap > 0.6
+        if len(sim.spring_cells) == 0:
+            free_worst = max(free_worst, overlap)
+    assert sim.conjugations >= 2
+    assert deep <= 10
+    assert free_worst <= 0.6
+
+
 # --- damping and dt -----------------------------------------------------------------
 @pytest.mark.parametrize("damping", [1.0, 0.999999, 1e-6])
 def test_extreme_damping_in_a_dense_box(damping):
@@ -184,6 +242,35 @@ def test_extreme_damping_in_a_dense_box(damping):
     sim, box = boxed_lattice(400, pad=60.0, growth_speed=5, parameters={"damping": damping})
     chk = InvariantChecker(sim, box, overlap_bound=0.6)
     chk.run(200, every=10)
+
+
+def test_extreme_damping_with_moving_cells():
+    """Limit: damping at both ends with real velocities.  400 cells in a box with room
+    are each set moving at 10 units/time in a random direction, spinning at up to 0.5
+    rad/time (2 units per iteration, so a head-on pair closes 0.4 cell widths in a
+    step): at every iteration the colony stays finite, inside, overlap_max <= 0.6.
+    The damping is exercised: with damping 1 (no surface friction) only the inelastic,
+    frictional collisions of the packed rows take energy (measured: 12 % of the kinetic
+    energy left after 5 iterations, 10 % after 100: what is left is collective motion
+    nothing damps); with 1e-6 every velocity is gone within an iteration."""
+    energy = {}
+    for damping in (1.0, 1e-6):
+        sim, box = boxed_lattice(400, pad=200.0, effects=("growth",), growth_speed=1000,
+                                 per_row=20, parameters={"damping": damping})
+        sim.run(1)
+        rng = np.random.default_rng(1)
+        turn = rng.uniform(0, 2 * np.pi, sim.cells.n)
+        for k, body in enumerate(sim.world.bodies):
+            body.velocity = (10.0 * np.cos(turn[k]), 10.0 * np.sin(turn[k]))
+            body.angular_velocity = rng.uniform(-0.5, 0.5)
+        start = float((sim.world.velocities() ** 2).sum())
+        chk = InvariantChecker(sim, box, overlap_bound=0.6)
+        chk.run(5, every=1)
+        energy[damping] = [float((sim.world.velocities() ** 2).sum()) / start]
+        chk.run(95, every=1)
+        energy[damping].append(float((sim.world.velocities() ** 2).sum()) / start)
+    assert energy[1.0][0] > 0.05 and energy[1.0][1] > 0.05
+    assert energy[1e-6][0] < 1e-9 and energy[1e-6][1] < 1e-9
 
 
 @pytest.mark.parametrize("damping", [1.0, 1e-6])
