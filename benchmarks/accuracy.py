@@ -22,6 +22,24 @@ physics (the ``plain`` scene: growth, division, conjugation, wash-out)
     of the coarser mechanics.  The row ``reference (other seeds)`` repeats the
     reference with other seeds: the noise floor of the distribution errors.
 
+    ``pymunk_steps`` (the physics time of one iteration) is a knob of another
+    kind: each iteration still takes one pymunk step, so the cost stays, but the
+    colony relaxes for more or less physics time between growth events; its
+    rows show how far the default is from the quasi-static limit.
+
+traps (the ``traps`` scene: a flow, walls, three strains per trap)
+    the same knobs in a scene where cells move fast, plus ``flow_grid`` (the
+    grid of the Stokes solve); reference ``iterations=30, substeps=4,
+    flow_grid=1.25``; ``--traps-seeds`` seeds (default 6) for ``--traps-minutes``
+    (default 300) each; errors as for ``physics``.
+
+dense (a 2000-cell colony packed side by side, the overhead benchmark's)
+    the solver knobs where contacts are many and deep: per setting, the CPU
+    time per iteration over three growth cycles (90 iterations) from the same
+    start, and the overlap (mean and largest penetration, sampled every
+    iteration).  One run per setting: the trajectories of a dense colony
+    diverge, so only the overlap is compared.
+
 program (the two-component oscillator alone, 512 carriers from random states)
     knob ``network_substeps`` (least number of RK4 steps per iteration; the
     simulator never takes steps above the program's ``max_step``, 0.01, so at
@@ -80,7 +98,32 @@ PHYSICS = [
     ("iterations=5 solver_mode=auto", "iterations+solver_mode",
      {"iterations": 5, "solver_mode": "auto"}),
     ("growth_speed=20", "growth_speed", {"growth_speed": 20}),
+    ("pymunk_steps=0.1", "pymunk_steps", {"pymunk_steps": 0.1}),
+    ("pymunk_steps=0.4", "pymunk_steps", {"pymunk_steps": 0.4}),
 ]
+#: The traps scene (flow): reference and settings.
+TRAPS_REFERENCE = {"iterations": 30, "substeps": 4, "flow_grid": 1.25}
+TRAPS = [
+    ("reference", "reference", TRAPS_REFERENCE),
+    ("default", "default", {}),
+    ("iterations=5", "iterations", {"iterations": 5}),
+    ("iterations=20", "iterations", {"iterations": 20}),
+    ("substeps=2", "substeps", {"substeps": 2}),
+    ("solver_mode=auto", "solver_mode", {"solver_mode": "auto"}),
+    ("flow_grid=5", "flow_grid", {"flow_grid": 5.0}),
+]
+#: The dense colony: settings (the first is the reference).
+DENSE = [
+    ("reference", "reference", {"iterations": 30, "substeps": 4}),
+    ("default", "default", {}),
+    ("iterations=5", "iterations", {"iterations": 5}),
+    ("iterations=20", "iterations", {"iterations": 20}),
+    ("substeps=2", "substeps", {"substeps": 2}),
+    ("solver_mode=auto", "solver_mode", {"solver_mode": "auto"}),
+    ("iterations=5 solver_mode=auto", "iterations+solver_mode",
+     {"iterations": 5, "solver_mode": "auto"}),
+]
+DENSE_QUICK = DENSE[:3]
 #: The quick smoke test: a tiny grid.
 PHYSICS_QUICK_REFERENCE = {"iterations": 20, "substeps": 2}
 PHYSICS_QUICK = [
@@ -94,18 +137,19 @@ FLOW_REFERENCE = 1.25
 #: Range of the oscillator's x (its first peak from zero is 76.3).
 X_RANGE = 76.0
 
-COLUMNS = ("block", "setting", "knob", "wall_s", "time_ratio", "overlap_mean", "overlap_max",
+COLUMNS = ("block", "setting", "knob", "wall_s", "time_ratio", "ms_per_iteration",
+           "overlap_mean", "overlap_max",
            "overlap_mean_excess", "overlap_max_excess", "count_dmean", "count_ks", "Y_dmean",
            "Y_ks", "density_dmean", "density_ks", "program_error", "flow_error")
 #: The error columns (all zero in a reference row); ``overlap_mean``/``overlap_max``
 #: describe each setting (the reference's own overlap is pymunk's slop, not zero).
-ERRORS = COLUMNS[7:]
+ERRORS = COLUMNS[8:]
 
 
 # ---------------------------------------------------------------------------
 def run_physics(overrides: dict, seeds: list[int], minutes: float, scene: str = "plain"
                 ) -> dict:
-    """Run ``scene`` once per seed; returns the wall time, overlap and final metrics."""
+    """Run ``scene`` once per seed; returns the CPU time, overlap and final metrics."""
     sc = load_scene(scene)
     finals: dict[str, list[float]] = {"total": [], "Y": [], "density": []}
     overlap_mean, overlap_max, wall = [], 0.0, 0.0
@@ -144,7 +188,7 @@ def distribution_errors(sample: np.ndarray, reference: np.ndarray) -> tuple[floa
 
 
 def physics_block(settings: list, seeds: list[int], minutes: float, noise_floor: bool,
-                  log) -> list[dict]:
+                  log, scene: str = "plain", block: str = "physics") -> list[dict]:
     results = []
     ref = None
     todo = list(settings)
@@ -152,10 +196,10 @@ def physics_block(settings: list, seeds: list[int], minutes: float, noise_floor:
         todo.insert(1, ("reference (other seeds)", "reference", settings[0][2]))
     for label, knob, overrides in todo:
         use = [s + 1000 for s in seeds] if label == "reference (other seeds)" else seeds
-        r = run_physics(overrides, use, minutes)
+        r = run_physics(overrides, use, minutes, scene)
         if ref is None:
             ref = r
-        row = {"block": "physics", "setting": label, "knob": knob, "wall_s": r["wall_s"],
+        row = {"block": block, "setting": label, "knob": knob, "wall_s": r["wall_s"],
                "time_ratio": r["wall_s"] / ref["wall_s"],
                "overlap_mean": r["overlap_mean"], "overlap_max": r["overlap_max"],
                # overlap beyond the reference's own (which sits at pymunk's slop)
@@ -165,11 +209,50 @@ def physics_block(settings: list, seeds: list[int], minutes: float, noise_floor:
         for key, name in (("total", "count"), ("Y", "Y"), ("density", "density")):
             row[f"{name}_dmean"], row[f"{name}_ks"] = distribution_errors(r[key], ref[key])
         results.append(row)
-        log(f"physics  {label:34s} {r['wall_s']:7.1f} s  ratio {row['time_ratio']:.2f}  "
+        log(f"{block:8s} {label:34s} {r['wall_s']:7.1f} s  ratio {row['time_ratio']:.2f}  "
             f"overlap {row['overlap_mean']:.4f}/{row['overlap_max']:.3f}  count "
             f"{row['count_dmean']:.2f}/{row['count_ks']:.2f}  Y {row['Y_dmean']:.2f}/"
             f"{row['Y_ks']:.2f}")
     return results
+
+
+def dense_block(settings: list, cells: int, iterations: int, log) -> list[dict]:
+    """Each solver setting on the same packed colony: CPU time per iteration and overlap."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from overhead import colony_scene
+
+    from conjugation_env.sim import scene_from_mapping
+
+    rows, ref = [], None
+    for label, knob, overrides in settings:
+        mapping = colony_scene(cells)
+        mapping["parameters"].update(overrides)
+        sim = Simulator(scene_from_mapping(mapping), seed=0)
+        sim.run(2 * sim.params.growth_speed)  # two growth ticks: the lattice now touches
+        means, worst, cpu = [], 0.0, 0.0
+        for _ in range(iterations):
+            t0 = time.process_time()
+            sim.step()
+            cpu += time.process_time() - t0
+            _, _, depth = sim.world.contacts()
+            frac = depth / (2 * sim.params.width)
+            means.append(float(frac.mean()))
+            worst = max(worst, float(frac.max()))
+        r = {"block": "dense", "setting": label, "knob": knob, "wall_s": cpu,
+             "ms_per_iteration": 1e3 * cpu / iterations,
+             "overlap_mean": float(np.mean(means)), "overlap_max": worst,
+             "cells_end": sim.cells.n}
+        ref = ref or r
+        r["time_ratio"] = cpu / ref["wall_s"]
+        r["overlap_mean_excess"] = r["overlap_mean"] - ref["overlap_mean"]
+        r["overlap_max_excess"] = r["overlap_max"] - ref["overlap_max"]
+        rows.append(r)
+        log(f"dense    {label:34s} {r['ms_per_iteration']:7.2f} ms/iteration  ratio "
+            f"{r['time_ratio']:.2f}  overlap {r['overlap_mean']:.4f}/{worst:.3f}  "
+            f"({sim.cells.n} cells)")
+    return rows
 
 
 def program_block(cells: int, log, gt: float = 450.0, network_steps: float = 18.0
@@ -257,9 +340,12 @@ def write_tables(rows: list[dict], out: Path, header: str) -> tuple[Path, Path]:
         w.writerow({c: _fmt(r.get(c, "")) for c in COLUMNS})
     csv_path = atomic_write_text(out / "accuracy.csv", buf.getvalue())
     lines = [header, ""]
-    blocks = {"physics": ("setting", "wall_s", "time_ratio", "overlap_mean", "overlap_max",
-                          "overlap_max_excess", "count_dmean", "count_ks", "Y_dmean",
-                          "Y_ks", "density_dmean", "density_ks"),
+    physics = ("setting", "wall_s", "time_ratio", "overlap_mean", "overlap_max",
+               "overlap_max_excess", "count_dmean", "count_ks", "Y_dmean", "Y_ks",
+               "density_dmean", "density_ks")
+    blocks = {"physics": physics, "traps": physics,
+              "dense": ("setting", "ms_per_iteration", "time_ratio", "overlap_mean",
+                        "overlap_max", "overlap_mean_excess", "overlap_max_excess"),
               "program": ("setting", "wall_s", "time_ratio", "program_error"),
               "flow": ("setting", "wall_s", "time_ratio", "flow_error")}
     for block, cols in blocks.items():
@@ -281,13 +367,20 @@ def write_pareto(rows: list[dict], out: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
-    panels = (("physics", "worst distribution error (|Δmean|/sd_ref, KS)",
-               lambda r: max(r["count_dmean"], r["Y_dmean"], r["density_dmean"],
-                             r["count_ks"], r["Y_ks"], r["density_ks"])),
-              ("program", "max |x error| / range of x", lambda r: r["program_error"]),
-              ("flow", "relative L2 velocity error", lambda r: r["flow_error"]))
-    for ax, (block, ylabel, err) in zip(axes, panels, strict=True):
+    def worst(r):
+        return max(r["count_dmean"], r["Y_dmean"], r["density_dmean"], r["count_ks"],
+                   r["Y_ks"], r["density_ks"])
+
+    panels = [p for p in (
+        ("physics", "worst distribution error (|Δmean|/sd_ref, KS)", worst),
+        ("traps", "worst distribution error (|Δmean|/sd_ref, KS)", worst),
+        ("dense", "largest overlap beyond the reference's (cell widths)",
+         lambda r: r["overlap_max_excess"]),
+        ("program", "max |x error| / range of x", lambda r: r["program_error"]),
+        ("flow", "relative L2 velocity error", lambda r: r["flow_error"]))
+        if any(r["block"] == p[0] for r in rows)]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.4 * len(panels), 4), squeeze=False)
+    for ax, (block, ylabel, err) in zip(axes[0], panels, strict=True):
         mine = [r for r in rows if r["block"] == block]
         for r in mine:
             e = err(r)
@@ -315,8 +408,15 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--minutes", type=float, default=None,
                     help="simulated minutes per run (default 300, the scene's own)")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
-    ap.add_argument("--blocks", nargs="+", default=["physics", "program", "flow"],
-                    choices=["physics", "program", "flow"])
+    ap.add_argument("--blocks", nargs="+",
+                    default=["physics", "traps", "dense", "program", "flow"],
+                    choices=["physics", "traps", "dense", "program", "flow"])
+    ap.add_argument("--traps-seeds", type=int, default=None,
+                    help="seeds per setting in the traps block (default 6)")
+    ap.add_argument("--traps-minutes", type=float, default=None,
+                    help="simulated minutes per traps run (default 300)")
+    ap.add_argument("--dense-cells", type=int, default=None,
+                    help="cells of the dense colony (default 2000)")
     args = ap.parse_args(argv)
     seeds = list(range(args.seeds or (2 if args.quick else 10)))
     minutes = args.minutes or (15.0 if args.quick else 300.0)
@@ -330,6 +430,16 @@ def main(argv: list[str] | None = None) -> list[dict]:
     if "physics" in args.blocks:
         rows += physics_block(PHYSICS_QUICK if args.quick else PHYSICS, seeds, minutes,
                               noise_floor=not args.quick, log=log)
+    if "traps" in args.blocks:
+        traps_seeds = list(range(args.traps_seeds or (2 if args.quick else 6)))
+        rows += physics_block(TRAPS[:2] if args.quick else TRAPS, traps_seeds,
+                              args.traps_minutes or (10.0 if args.quick else 300.0),
+                              noise_floor=not args.quick, log=log, scene="traps",
+                              block="traps")
+    if "dense" in args.blocks:
+        rows += dense_block(DENSE_QUICK if args.quick else DENSE,
+                            args.dense_cells or (300 if args.quick else 2000),
+                            10 if args.quick else 90, log)
     if "program" in args.blocks:
         rows += program_block(64 if args.quick else 512, log)
     if "flow" in args.blocks:
@@ -340,9 +450,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
             r.setdefault(c, 0.0)
         for c in ("overlap_mean", "overlap_max"):
             r.setdefault(c, float("nan"))
-    header = (f"Accuracy against cost: scene plain, {len(seeds)} seeds x {minutes:g} min per "
-              f"setting{' (quick)' if args.quick else ''}; physics: process CPU seconds, "
-              "program and flow: wall seconds.")
+    header = (f"Accuracy against cost{' (quick)' if args.quick else ''}: physics = scene "
+              f"plain, {len(seeds)} seeds x {minutes:g} min per setting; traps = scene "
+              "traps (see the traps block's seeds and minutes in the script's docstring); "
+              "dense = a packed colony, 90 iterations; physics, traps and dense: process "
+              "CPU seconds; program and flow: wall seconds.")
     csv_path, md_path = write_tables(rows, args.out, header)
     png = write_pareto(rows, args.out)
     log(f"wrote {csv_path}, {md_path}, {png}")

@@ -58,6 +58,8 @@ _STAGE_METHOD = {"springs": "_update_springs", "program": "_run_program",
                  "physics": "_physics"}
 #: Gap left between the two daughters at division (fraction of ``width``).
 DIVISION_GAP = 0.05
+#: A shape filter that matches every shape (the wash-out strips query).
+_ANY_SHAPE = pymunk.ShapeFilter()
 
 
 def _number(name: str, value: object, lo: float, hi: float = math.inf, unit: str = ""
@@ -133,6 +135,15 @@ class Simulator:
                                        self._boundaries[1].tolist(),
                                        self._boundaries[2].tolist(), strict=True))
         self._window = np.array([scene.width, scene.height])
+        self._wash_strips = self._washout_strips()
+        p = self.params
+        #: Whether a plasmid carrier of each role may donate (recipients never do).
+        self._may_donate = np.array([True, False, p.transconjugants_donate])
+        #: Trial probability per iteration by [role, partner's role + 1]: a donor
+        #: p_d; a transconjugant p_t1 if its plasmid came from a donor, else p_t2.
+        self._trial_probability = np.array(
+            [[p.p_d] * 4, [0.0] * 4,
+             [p.p_t2, p.p_t1, p.p_t2, p.p_t2]])
         #: The scene's steady Stokes flow for unit strength (None without ``flow``).
         self.flow_field = None
         self.flow_strength = 0.0
@@ -383,12 +394,12 @@ class Simulator:
             return
         role = cells.role[eligible]
         may = (cells.elong_a[eligible] + cells.elong_b[eligible]) > p.cell_infancy * p.length
-        may &= (role != RECIPIENT) if p.transconjugants_donate else (role == DONOR)
+        may &= self._may_donate[role]
         eligible = eligible[may]
         if len(eligible) == 0:
             return
-        role, partner = cells.role[eligible], cells.partner[eligible]
-        prob = np.where(role == DONOR, p.p_d, np.where(partner == DONOR, p.p_t1, p.p_t2))
+        # the trial probability by (role, partner's role): p_d, p_t1 or p_t2
+        prob = self._trial_probability[role[may], cells.partner[eligible] + 1]
         if self._strain_modulated:  # effort e: the chance of e independent trials
             prob = 1.0 - (1.0 - prob) ** self.strain_conjugation[cells.strain[eligible]]
         success = eligible[self.rng.random(len(eligible)) < prob]
@@ -405,7 +416,9 @@ class Simulator:
     def _mates(self, rows: np.ndarray) -> list[np.ndarray]:
         """Rows of the cells touching each of ``rows``, sorted (pymunk's contact order
         depends on memory addresses, so sorting keeps runs deterministic)."""
-        if len(rows) <= 16:  # a few cells: read their own arbiters
+        # a few cells: read their own arbiters (about 36 us a cell at 2000 cells);
+        # more: one bulk read of every contact (about 0.6 us per cell of the colony)
+        if len(rows) <= max(16, self.cells.n // 64):
             return [np.sort(self.row_of_id[self.world.touching_cells(r)]) for r in rows]
         ra, rb, _ = self.world.contacts()
         keep = (ra >= 0) & (rb >= 0)
@@ -441,33 +454,41 @@ class Simulator:
         coord, sign, limit, along, lo, hi = self._boundaries
         if len(coord) == 0:
             return
-        xy = self.world.positions()
-        # fast path: the colony's bounding box is inside every margin line and the
-        # window, so nobody leaves (two reductions instead of a test per cell and
-        # stretch: the common case, and the whole cost of a small scene)
-        x, y = xy[:, 0], xy[:, 1]  # 1-d reductions: numpy reduces (n, 2) slowly
-        low, high = (float(x.min()), float(y.min())), (float(x.max()), float(y.max()))
-        if (low[0] >= 0.0 and low[1] >= 0.0 and high[0] <= self._window[0]
-                and high[1] <= self._window[1]
-                and not any((high[c] if s > 0 else -low[c]) > m
-                            for c, s, m in self._margin_lines)):
+        world = self.world
+        # Candidates first: the cells whose shape reaches into a strip along the
+        # edges (beyond the margin lines or the window), found by pymunk's spatial
+        # index.  Usually none, and then the stage reads no cell state at all.
+        found: set[int] = set()
+        for bb in self._wash_strips:
+            for shape in world.space.bb_query(bb, _ANY_SHAPE):
+                cid = getattr(shape.body, "cid", -1)
+                if cid >= 0:
+                    found.add(cid)
+        if not found:
             return
+        if len(found) > 64 or world.has_state():  # many: one bulk read is cheaper
+            cand = np.arange(self.cells.n)
+            xy = world.positions()
+        else:
+            cand = np.sort(self.row_of_id[np.fromiter(found, dtype=np.int64)])
+            xy = np.array([tuple(world.bodies[r].position) for r in cand.tolist()])
         # one column per open stretch: beyond its margin line, and within the stretch
         a = xy[:, along]
         out = ((xy[:, coord] * sign > limit) & (a >= lo) & (a <= hi)).any(axis=1)
-        out &= ~self.cells.conjugating  # a pilus holds a cell in the margin band...
+        conjugating = self.cells.conjugating[cand]
+        out &= ~conjugating  # a pilus holds a cell in the margin band...
         # ...but a cell whose centre is outside the window has left the domain (e.g.
         # dragged past an open end on its pilus): its pilus breaks (the transfer was
         # done when it formed) and it is washed out too
         gone = ((xy < 0.0) | (xy > self._window)).any(axis=1)
         if gone.any():
-            held = gone & self.cells.conjugating
+            held = gone & conjugating
             if held.any():
-                ids = self.cells.id[held]
+                ids = self.cells.id[cand[held]]
                 broken = np.flatnonzero(np.isin(self.spring_cells, ids).any(axis=1))
                 self._remove_springs(broken)
             out |= gone
-        rows = np.flatnonzero(out)
+        rows = cand[out]
         if len(rows) == 0:
             return
         for row in rows[::-1].tolist():  # descending: the moved last row is never removed
@@ -479,6 +500,24 @@ class Simulator:
             if row < self.cells.n:
                 self.row_of_id[self.cells.id[row]] = row
         self._check_order()
+
+    def _washout_strips(self) -> tuple[pymunk.BB, ...]:
+        """Four bounding boxes along the window's edges that every cell leaving
+        this iteration reaches into: beyond each edge's innermost margin line (the
+        window edge where no stretch is open), widened by how far a cell's centre
+        may have moved since pymunk last updated its shape's box (a division
+        moves daughter A by up to half a length; growth by half a unit)."""
+        w, h = self.scene.width, self.scene.height
+        m = self.params.washout_margin
+        edge = {"left": 0.0, "right": 0.0, "bottom": 0.0, "top": 0.0}
+        for b in self.scene.open_boundaries:
+            edge[b.side] = m
+        pad = self.params.length + 2.0 * self.params.width
+        far = 1e9 + 10.0 * max(w, h)
+        return (pymunk.BB(-far, -far, edge["left"] + pad, far),
+                pymunk.BB(w - edge["right"] - pad, -far, far, far),
+                pymunk.BB(-far, -far, far, edge["bottom"] + pad),
+                pymunk.BB(-far, h - edge["top"] - pad, far, far))
 
     def _open_boundaries(self) -> tuple[np.ndarray, ...]:
         """Wash-out tests as arrays, one entry per open stretch: the coordinate it

@@ -221,6 +221,10 @@ class World:
             self._state = rec
         return self._state
 
+    def has_state(self) -> bool:
+        """Whether the bulk state is read already (so positions cost nothing more)."""
+        return self._state is not None
+
     def positions(self) -> np.ndarray:
         """Cell centres ``(n, 2)`` (a view)."""
         c = self._col[BF.POSITION]

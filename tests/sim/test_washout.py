@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from conjugation_env.sim import DONOR, RECIPIENT, TRANSCONJUGANT
+from conjugation_env.sim import DONOR, RECIPIENT, TRANSCONJUGANT, Simulator, load_scene
 from conjugation_env.sim.cells import ALIVE, WASHED_OUT
 
 from .helpers import make_sim, row_of
@@ -88,3 +89,31 @@ def test_washed_out_cells_are_removed_from_the_physics():
     assert sim.cells.n == 1 and sim.cells.id[0] == keep
     assert len(sim.world.space.bodies) == 1 and len(sim.world.space.shapes) == 1
     assert all(sim.ledger.column("fate")[c] == WASHED_OUT for c in ids)
+
+
+@pytest.mark.parametrize("scene", ["channel", "traps"])
+def test_wash_out_misses_no_cell_beyond_a_margin_line(scene):
+    """The stage finds its candidates through pymunk's spatial index (shapes reaching
+    into strips along the edges) and reads no cell state when there are none; after
+    it, no non-conjugating cell is left with its centre beyond a margin line of an
+    open stretch or outside the window, at any iteration of a crowded run.  (A cell
+    whose pilus the stage itself broke, its mate having left the window, goes at the
+    next iteration.)"""
+    sc = load_scene(scene)
+    sim = Simulator(sc, sc.build_parameters({}), seed=2)
+    coord, sign, limit, along, lo, hi = sim._boundaries
+    for _ in range(sim.params.minutes_to_iterations(1000)):
+        for name, method in sim._stage_methods:
+            if name == "washout":
+                held = sim.cells.id[sim.cells.conjugating].copy()
+            method()
+            if name == "washout":
+                xy = sim.world.positions()
+                a = xy[:, along]
+                beyond = ((xy[:, coord] * sign > limit) & (a >= lo) & (a <= hi)).any(axis=1)
+                outside = ((xy < 0) | (xy > sim._window)).any(axis=1)
+                missed = (beyond | outside) & ~np.isin(sim.cells.id, held)
+                assert not missed.any(), f"iteration {sim.iteration}"
+        sim.cells.column("age")[:] += 1
+        sim.iteration += 1
+    assert sim.ledger.counts()["washed_out"] > 20
