@@ -426,20 +426,21 @@ def main(argv: list[str] | None = None) -> list[dict]:
     def log(msg: str) -> None:
         print(f"[{time.perf_counter() - t_start:6.0f} s] {msg}", flush=True)
 
+    traps_seeds = list(range(args.traps_seeds or (2 if args.quick else 6)))
+    traps_minutes = args.traps_minutes or (10.0 if args.quick else 300.0)
+    dense_cells = args.dense_cells or (300 if args.quick else 2000)
+    dense_iterations = 10 if args.quick else 90
     rows: list[dict] = []
     if "physics" in args.blocks:
         rows += physics_block(PHYSICS_QUICK if args.quick else PHYSICS, seeds, minutes,
                               noise_floor=not args.quick, log=log)
     if "traps" in args.blocks:
-        traps_seeds = list(range(args.traps_seeds or (2 if args.quick else 6)))
         rows += physics_block(TRAPS[:2] if args.quick else TRAPS, traps_seeds,
-                              args.traps_minutes or (10.0 if args.quick else 300.0),
-                              noise_floor=not args.quick, log=log, scene="traps",
-                              block="traps")
+                              traps_minutes, noise_floor=not args.quick, log=log,
+                              scene="traps", block="traps")
     if "dense" in args.blocks:
-        rows += dense_block(DENSE_QUICK if args.quick else DENSE,
-                            args.dense_cells or (300 if args.quick else 2000),
-                            10 if args.quick else 90, log)
+        rows += dense_block(DENSE_QUICK if args.quick else DENSE, dense_cells,
+                            dense_iterations, log)
     if "program" in args.blocks:
         rows += program_block(64 if args.quick else 512, log)
     if "flow" in args.blocks:
@@ -452,9 +453,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
             r.setdefault(c, float("nan"))
     header = (f"Accuracy against cost{' (quick)' if args.quick else ''}: physics = scene "
               f"plain, {len(seeds)} seeds x {minutes:g} min per setting; traps = scene "
-              "traps (see the traps block's seeds and minutes in the script's docstring); "
-              "dense = a packed colony, 90 iterations; physics, traps and dense: process "
-              "CPU seconds; program and flow: wall seconds.")
+              f"traps, {len(traps_seeds)} seeds x {traps_minutes:g} min; dense = a packed "
+              f"colony of {dense_cells} cells, {dense_iterations} iterations; physics, "
+              "traps and dense: process CPU seconds; program and flow: wall seconds.")
     csv_path, md_path = write_tables(rows, args.out, header)
     png = write_pareto(rows, args.out)
     log(f"wrote {csv_path}, {md_path}, {png}")

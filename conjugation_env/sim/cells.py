@@ -130,6 +130,16 @@ class CellTable(_Columns):
         self.n += 1
         return row
 
+    def append_copies(self, src: np.ndarray) -> np.ndarray:
+        """Append copies of rows ``src`` (in order); returns the new rows."""
+        k = len(src)
+        self._reserve(self.n + k)
+        new = np.arange(self.n, self.n + k)
+        for arr in self._data.values():
+            arr[new] = arr[src]
+        self.n += k
+        return new
+
     def copy_row(self, src: int, dst: int) -> None:
         """Overwrite row ``dst`` with row ``src``."""
         for arr in self._data.values():
@@ -179,6 +189,34 @@ class Ledger(_Columns):
         d["birth_iteration"][cid] = iteration
         self.n += 1
         return cid
+
+    def new_cells(self, parents: np.ndarray, strains: np.ndarray, iteration: int
+                  ) -> np.ndarray:
+        """Register one new cell per entry (in order); returns their ids."""
+        k = len(parents)
+        self._reserve(self.n + k)
+        ids = np.arange(self.n, self.n + k)
+        d = self._data
+        d["id"][ids] = ids
+        d["parent"][ids] = parents
+        d["strain"][ids] = strains
+        d["birth_iteration"][ids] = iteration
+        self.n += k
+        return ids
+
+    def divided_many(self, cids: np.ndarray, daughter_a: np.ndarray,
+                     daughter_b: np.ndarray, roles: np.ndarray, iteration: int) -> None:
+        """Record that each of ``cids`` divided (bulk :meth:`divided`)."""
+        d = self._data
+        ended = d["fate"][cids] != ALIVE
+        if ended.any():
+            cid = int(cids[np.flatnonzero(ended)[0]])
+            raise RuntimeError(f"cell {cid} already ended as {FATE_NAMES[d['fate'][cid]]}")
+        d["fate"][cids] = DIVIDED
+        d["fate_role"][cids] = roles
+        d["fate_iteration"][cids] = iteration
+        d["daughter_a"][cids] = daughter_a
+        d["daughter_b"][cids] = daughter_b
 
     def divided(self, cid: int, daughters: tuple[int, int], role: int, iteration: int) -> None:
         """Record that ``cid`` divided into ``daughters``."""

@@ -95,7 +95,13 @@ def chain_pressure(n: int, row_a: np.ndarray, row_b: np.ndarray, depth: np.ndarr
     not depend on pymunk's (memory-address dependent) contact order.
     """
     lo, hi = np.minimum(row_a, row_b), np.maximum(row_a, row_b)
-    order = np.lexsort((depth, hi, lo))
+    # sort by (lo, hi): one int64 key (cheaper than a lexsort); a cell touching two
+    # walls gives two equal keys, and then depth decides too
+    key = (lo.astype(np.int64) + 1) * (n + 1) + hi
+    order = np.argsort(key, kind="stable")
+    ranked = key[order]
+    if len(ranked) > 1 and (ranked[1:] == ranked[:-1]).any():
+        order = np.lexsort((depth, hi, lo))
     lo, hi = lo[order], hi[order]
     excess = np.maximum(depth[order] - slop, 0.0)
     own = np.zeros(n)

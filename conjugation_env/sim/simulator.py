@@ -139,11 +139,10 @@ class Simulator:
         p = self.params
         #: Whether a plasmid carrier of each role may donate (recipients never do).
         self._may_donate = np.array([True, False, p.transconjugants_donate])
-        #: Trial probability per iteration by [role, partner's role + 1]: a donor
+        #: Trial probability per iteration at [4*role + partner's role + 1]: a donor
         #: p_d; a transconjugant p_t1 if its plasmid came from a donor, else p_t2.
         self._trial_probability = np.array(
-            [[p.p_d] * 4, [0.0] * 4,
-             [p.p_t2, p.p_t1, p.p_t2, p.p_t2]])
+            [p.p_d] * 4 + [0.0] * 4 + [p.p_t2, p.p_t1, p.p_t2, p.p_t2])
         #: The scene's steady Stokes flow for unit strength (None without ``flow``).
         self.flow_field = None
         self.flow_strength = 0.0
@@ -318,27 +317,32 @@ class Simulator:
         axis = np.stack([np.cos(ang), np.sin(ang)], axis=1) * offset[:, None]
         centre_a, centre_b = (pos - axis).tolist(), (pos + axis).tolist()
         angle_a, angle_b = (ang + turn[:, 0]).tolist(), (ang + turn[:, 1]).tolist()
+        # ids in the order a one-by-one division gives them: (A, B) per mother
+        mothers = cells.id[ready].copy()
+        new_ids = self.ledger.new_cells(np.repeat(mothers, 2),
+                                        np.repeat(cells.strain[ready], 2), self.iteration)
+        ida, idb = new_ids[0::2], new_ids[1::2]
+        if new_ids[-1] >= len(self.row_of_id):
+            grown = np.full(2 * (int(new_ids[-1]) + 1), -1, dtype=np.int64)
+            grown[: len(self.row_of_id)] = self.row_of_id
+            self.row_of_id = grown
         for k, row in enumerate(ready.tolist()):
-            mother = int(cells.id[row])
-            strain = int(cells.strain[row])
-            ida = self._new_id(parent=mother, strain=strain)
-            idb = self._new_id(parent=mother, strain=strain)
             body = world.bodies[row]            # the mother's body becomes daughter A
             body.position = centre_a[k]
             body.angle = angle_a[k]
-            world.add_cell(*centre_b[k], angle_b[k], p.length, vel[k], omega[k], cid=idb)
-            body.cid = ida
-            self.ledger.divided(mother, (ida, idb), int(cells.role[row]), self.iteration)
-            row_b = cells.append()
-            cells.copy_row(row, row_b)          # B inherits role, plasmid, program, ...
-            for r, cid in ((row, ida), (row_b, idb)):
-                cells.id[r] = cid
-                cells.parent[r] = mother
-                cells.elong_a[r] = 0
-                cells.elong_b[r] = 0
-                cells.age[r] = 0
-                self.row_of_id[cid] = r
-            self.row_of_id[mother] = -1
+            body.cid = int(ida[k])
+            world.add_cell(*centre_b[k], angle_b[k], p.length, vel[k], omega[k],
+                           cid=int(idb[k]))
+        self.ledger.divided_many(mothers, ida, idb, cells.role[ready], self.iteration)
+        rows_b = cells.append_copies(ready)     # B inherits role, plasmid, program, ...
+        for rows, ids in ((ready, ida), (rows_b, idb)):
+            cells.id[rows] = ids
+            cells.parent[rows] = mothers
+            cells.elong_a[rows] = 0
+            cells.elong_b[rows] = 0
+            cells.age[rows] = 0
+            self.row_of_id[ids] = rows
+        self.row_of_id[mothers] = -1
         # resized in place: removing and re-adding a shape costs pymunk a pass over
         # every cached contact (O(N) per division); the price is that daughter A's
         # contacts warm-start from the mother's for one step
@@ -399,7 +403,7 @@ class Simulator:
         if len(eligible) == 0:
             return
         # the trial probability by (role, partner's role): p_d, p_t1 or p_t2
-        prob = self._trial_probability[role[may], cells.partner[eligible] + 1]
+        prob = self._trial_probability[role[may] * 4 + cells.partner[eligible] + 1]
         if self._strain_modulated:  # effort e: the chance of e independent trials
             prob = 1.0 - (1.0 - prob) ** self.strain_conjugation[cells.strain[eligible]]
         success = eligible[self.rng.random(len(eligible)) < prob]

@@ -54,3 +54,18 @@ def test_reference_rows_have_zero_error(quick):
     others = [r for r in rows if r["knob"] != "reference"]
     # a cruder setting is measured against the reference, not against itself
     assert any(r["program_error"] > 0 for r in others if r["block"] == "program")
+
+
+def test_traps_and_dense_blocks(tmp_path):
+    """The flow scene and the dense colony: a reference row with zero error per block,
+    the other rows timed against it, the dense block's cost per iteration given."""
+    mod = _load()
+    rows = mod.main(["--quick", "--blocks", "traps", "dense", "--out", str(tmp_path)])
+    for block in ("traps", "dense"):
+        mine = [r for r in rows if r["block"] == block]
+        assert mine[0]["knob"] == "reference" and mine[0]["time_ratio"] == 1.0
+        assert all(mine[0][c] == 0.0 for c in mod.ERRORS)
+        assert len(mine) >= 2 and all(r["time_ratio"] > 0 for r in mine)
+    assert all(r["ms_per_iteration"] > 0 for r in rows if r["block"] == "dense")
+    text = (tmp_path / "accuracy.md").read_text()
+    assert "**traps**" in text and "**dense**" in text
