@@ -36,6 +36,11 @@ import math
 import numpy as np
 import scipy.sparse as sp
 
+try:  # scipy's CSR product kernel (what ``csr_matrix @ vector`` calls)
+    from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
+except ImportError:  # pragma: no cover - a scipy without it: the public operator
+    _csr_matvec = None
+
 __all__ = ["contact_pressure", "chain_pressure", "chain_reach"]
 
 #: The chain sum is cut where the weight of the remaining terms falls below this.
@@ -115,10 +120,29 @@ def chain_pressure(n: int, row_a: np.ndarray, row_b: np.ndarray, depth: np.ndarr
     a, b = lo[cells], hi[cells]
     degree = np.bincount(a, minlength=n) + np.bincount(b, minlength=n)
     rows, cols = np.concatenate([a, b]), np.concatenate([b, a])
-    graph = sp.csr_matrix((transmission / degree[rows], (rows, cols)), shape=(n, n))
-    graph.sort_indices()
-    total, term = own.copy(), own
+    weight = transmission / degree[rows]
+    total = own.copy()
+    if _csr_matvec is None:
+        graph = sp.csr_matrix((weight, (rows, cols)), shape=(n, n))
+        graph.sort_indices()
+        term = own
+        for _ in range(reach):
+            term = graph @ term
+            total += term
+        return total
+    # The CSR arrays scipy would build (each cell pair once, so nothing to sum; rows
+    # in order, columns sorted within a row) and its product kernel, without the
+    # per-call checks that cost more than the product itself in a small colony:
+    # the same sums in the same order as ``csr_matrix @ vector``.
+    order = np.argsort(rows.astype(np.int64) * n + cols, kind="stable")
+    index = np.int32 if n < 2**31 - 1 else np.int64
+    indices, data = cols[order].astype(index), weight[order]
+    indptr = np.zeros(n + 1, dtype=index)
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    term, out = own.copy(), np.empty(n)
     for _ in range(reach):
-        term = graph @ term
-        total += term
+        out.fill(0.0)
+        _csr_matvec(n, n, indptr, indices, data, term, out)
+        total += out
+        term, out = out, term
     return total

@@ -40,7 +40,7 @@ from .params import Parameters
 from .pressure import chain_pressure, contact_pressure
 from .programs import PROGRAMS, Program
 from .scene import Population, Scene
-from .world import World
+from .world import CELLS_ONLY, World
 
 __all__ = ["Simulator", "STAGES", "PlacementError"]
 
@@ -58,8 +58,10 @@ _STAGE_METHOD = {"springs": "_update_springs", "program": "_run_program",
                  "physics": "_physics"}
 #: Gap left between the two daughters at division (fraction of ``width``).
 DIVISION_GAP = 0.05
-#: A shape filter that matches every shape (the wash-out strips query).
-_ANY_SHAPE = pymunk.ShapeFilter()
+#: From this many cells on, wash-out looks for candidates with pymunk's spatial
+#: index instead of reading every cell's position (at 2250 cells 0.017 instead of
+#: 0.14 ms per iteration; in a small scene the bulk read is the cheaper one).
+WASHOUT_QUERY_CELLS = 512
 
 
 def _number(name: str, value: object, lo: float, hi: float = math.inf, unit: str = ""
@@ -459,23 +461,32 @@ class Simulator:
         if len(coord) == 0:
             return
         world = self.world
-        # Candidates first: the cells whose shape reaches into a strip along the
-        # edges (beyond the margin lines or the window), found by pymunk's spatial
-        # index.  Usually none, and then the stage reads no cell state at all.
-        found: set[int] = set()
-        for bb in self._wash_strips:
-            for shape in world.space.bb_query(bb, _ANY_SHAPE):
-                cid = getattr(shape.body, "cid", -1)
-                if cid >= 0:
-                    found.add(cid)
-        if not found:
-            return
-        if len(found) > 64 or world.has_state():  # many: one bulk read is cheaper
+        cand = xy = None
+        if self.cells.n >= WASHOUT_QUERY_CELLS and not world.has_state():
+            # A big colony: candidates first, the cells whose shape reaches into a
+            # strip along the edges (beyond the margin lines or the window), found
+            # by pymunk's spatial index.  Usually none, and then the stage reads no
+            # cell state at all.
+            found: set[int] = set()
+            for bb in self._wash_strips:
+                found.update(s.body.cid for s in world.space.bb_query(bb, CELLS_ONLY))
+            if not found:
+                return
+            if len(found) <= 64:
+                cand = np.sort(self.row_of_id[np.fromiter(found, dtype=np.int64)])
+                xy = np.array([tuple(world.bodies[r].position) for r in cand.tolist()])
+        if cand is None:  # a small colony, or many candidates: one bulk read
             cand = np.arange(self.cells.n)
             xy = world.positions()
-        else:
-            cand = np.sort(self.row_of_id[np.fromiter(found, dtype=np.int64)])
-            xy = np.array([tuple(world.bodies[r].position) for r in cand.tolist()])
+            # fast path: the colony's bounding box is inside every margin line and
+            # the window, so nobody leaves (four 1-d reductions)
+            x, y = xy[:, 0], xy[:, 1]
+            low, high = (float(x.min()), float(y.min())), (float(x.max()), float(y.max()))
+            if (low[0] >= 0.0 and low[1] >= 0.0 and high[0] <= self._window[0]
+                    and high[1] <= self._window[1]
+                    and not any((high[c] if s > 0 else -low[c]) > m
+                                for c, s, m in self._margin_lines)):
+                return
         # one column per open stretch: beyond its margin line, and within the stretch
         a = xy[:, along]
         out = ((xy[:, coord] * sign > limit) & (a >= lo) & (a <= hi)).any(axis=1)

@@ -25,7 +25,14 @@ from .params import Parameters, rod_area
 from .pressure import contact_pressure
 from .scene import Scene
 
-__all__ = ["World"]
+__all__ = ["World", "CELL_FILTER", "WALL_FILTER", "CELLS_ONLY"]
+
+#: Collision categories: cells and walls (columns included) collide with
+#: everything; a query with :data:`CELLS_ONLY` sees cells, never a wall.
+CELL_CATEGORY, WALL_CATEGORY = 0b10, 0b01
+CELL_FILTER = pymunk.ShapeFilter(categories=CELL_CATEGORY)
+WALL_FILTER = pymunk.ShapeFilter(categories=WALL_CATEGORY)
+CELLS_ONLY = pymunk.ShapeFilter(mask=CELL_CATEGORY)
 
 BF = batch.BodyFields
 AF = batch.ArbiterFields
@@ -54,10 +61,12 @@ class World:
         for w in scene.walls:
             s = pymunk.Segment(self.space.static_body, w.a, w.b, w.radius)
             s.friction = wall_share
+            s.filter = WALL_FILTER
             self.walls.append(s)
         for o in scene.obstacles:
             s = pymunk.Circle(self.space.static_body, o.radius, o.center)
             s.friction = wall_share
+            s.filter = WALL_FILTER
             self.walls.append(s)
         if self.walls:
             self.space.add(*self.walls)
@@ -120,6 +129,7 @@ class World:
         shape = pymunk.Segment(body, (-half, 0.0), (half, 0.0), self.params.width)
         shape.mass = self.rod_mass(total_length)
         shape.friction = self.params.bac_friction
+        shape.filter = CELL_FILTER
         self.space.add(body, shape)
         self.bodies.append(body)
         self.shapes.append(shape)

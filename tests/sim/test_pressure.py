@@ -120,3 +120,32 @@ def test_cells_under_a_squeezed_chain_stop_growing():
             assert held > 0
     assert grown[0.9] == 12 < grown[0.0]
     assert final[0.9] < 0.1 < final[0.0]
+
+
+def test_the_direct_kernel_gives_the_same_sums_as_the_scipy_product(monkeypatch):
+    """chain_pressure builds the CSR arrays itself and calls scipy's product kernel
+    (cheaper in a small colony); the result is bit-identical to the public
+    ``csr_matrix @ vector`` path it falls back to, here on random contact graphs with
+    wall contacts and a cell touching two walls."""
+    import conjugation_env.sim.pressure as pressure
+
+    rng = np.random.default_rng(5)
+    for n in (3, 40, 700):
+        m = 4 * n
+        ra = rng.integers(-1, n, m)
+        rb = rng.integers(0, n, m)
+        keep = ra != rb
+        ra, rb = ra[keep], rb[keep]
+        pairs = {(min(a, b), max(a, b)) for a, b in zip(ra.tolist(), rb.tolist(),
+                                                         strict=True) if a >= 0}
+        walls = [(-1, int(b)) for a, b in zip(ra.tolist(), rb.tolist(), strict=True)
+                 if a < 0]
+        edges = sorted(pairs) + walls + [(-1, 0), (-1, 0)]
+        ra = np.array([a for a, _ in edges])
+        rb = np.array([b for _, b in edges])
+        depth = rng.uniform(0.0, 2.0, len(edges))
+        fast = pressure.chain_pressure(n, ra, rb, depth, 0.1, 0.9)
+        monkeypatch.setattr(pressure, "_csr_matvec", None)
+        slow = pressure.chain_pressure(n, ra, rb, depth, 0.1, 0.9)
+        monkeypatch.undo()
+        assert np.array_equal(fast, slow)

@@ -91,14 +91,20 @@ def test_washed_out_cells_are_removed_from_the_physics():
     assert all(sim.ledger.column("fate")[c] == WASHED_OUT for c in ids)
 
 
+@pytest.mark.parametrize("query_cells", [0, None])
 @pytest.mark.parametrize("scene", ["channel", "traps"])
-def test_wash_out_misses_no_cell_beyond_a_margin_line(scene):
-    """The stage finds its candidates through pymunk's spatial index (shapes reaching
-    into strips along the edges) and reads no cell state when there are none; after
-    it, no non-conjugating cell is left with its centre beyond a margin line of an
+def test_wash_out_misses_no_cell_beyond_a_margin_line(scene, query_cells, monkeypatch):
+    """In a big colony the stage finds its candidates through pymunk's spatial index
+    (shapes reaching into strips along the edges) and reads no cell state when there
+    are none.  After it, no non-conjugating cell is left with its centre beyond a margin line of an
     open stretch or outside the window, at any iteration of a crowded run.  (A cell
     whose pilus the stage itself broke, its mate having left the window, goes at the
-    next iteration.)"""
+    next iteration.)  Both ways: through the spatial index (``query_cells`` 0) and
+    with the bulk read these small scenes use by default."""
+    import conjugation_env.sim.simulator as simulator
+
+    if query_cells is not None:
+        monkeypatch.setattr(simulator, "WASHOUT_QUERY_CELLS", query_cells)
     sc = load_scene(scene)
     sim = Simulator(sc, sc.build_parameters({}), seed=2)
     coord, sign, limit, along, lo, hi = sim._boundaries
