@@ -32,7 +32,8 @@ VALID = {
     "cell_infancy": st.floats(0, 1),
     "spring_stiffness": st.floats(0, 1e4), "spring_damping": st.floats(0, 1e3),
     "damping": st.floats(1e-6, 1.0), "pymunk_steps": st.floats(1e-3, 5.0),
-    "bac_friction": st.floats(0, 50), "division_angle": st.floats(0, 90),
+    "bac_friction": st.floats(0, 50), "wall_friction": st.floats(0, 2),
+    "division_angle": st.floats(0, 90),
     "iterations": st.integers(1, 20), "substeps": st.integers(1, 3),
 }
 
@@ -41,7 +42,11 @@ VALID = {
 @given(st.fixed_dictionaries({}, optional=VALID))
 def test_valid_parameters_never_crash_a_short_run(over):
     """Limit: the parameter ranges - any valid values run 60 iterations of a small
-    conjugating colony with the invariants held (overlap bound 1.0: extreme values)."""
+    conjugating colony with the invariants held (overlap bound 1.0: extreme values).
+    Without cell friction no wall friction can be had (pymunk multiplies the two), so
+    that pair is drawn as the one valid combination."""
+    if over.get("bac_friction") == 0:
+        over = {**over, "wall_friction": 0.0}
     data = scene_mapping(["growth", "division", "conjugation"], width=200, height=200,
                          walls=[{"points": [[0, 0], [200, 0], [200, 200], [0, 200], [0, 0]],
                                  "radius": 5}],
