@@ -204,9 +204,9 @@ class Ledger(_Columns):
         self.n += k
         return ids
 
-    def divided_many(self, cids: np.ndarray, daughter_a: np.ndarray,
-                     daughter_b: np.ndarray, roles: np.ndarray, iteration: int) -> None:
-        """Record that each of ``cids`` divided (bulk :meth:`divided`)."""
+    def divided(self, cids: np.ndarray, daughter_a: np.ndarray, daughter_b: np.ndarray,
+                roles: np.ndarray, iteration: int) -> None:
+        """Record that each of ``cids`` divided into ``daughter_a``/``daughter_b``."""
         d = self._data
         ended = d["fate"][cids] != ALIVE
         if ended.any():
@@ -217,11 +217,6 @@ class Ledger(_Columns):
         d["fate_iteration"][cids] = iteration
         d["daughter_a"][cids] = daughter_a
         d["daughter_b"][cids] = daughter_b
-
-    def divided(self, cid: int, daughters: tuple[int, int], role: int, iteration: int) -> None:
-        """Record that ``cid`` divided into ``daughters``."""
-        self._end(cid, DIVIDED, role, iteration)
-        self._data["daughter_a"][cid], self._data["daughter_b"][cid] = daughters
 
     def washed_out(self, cid: int, role: int, iteration: int) -> None:
         """Record that ``cid`` left through an open boundary."""

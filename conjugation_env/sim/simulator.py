@@ -335,7 +335,7 @@ class Simulator:
             body.cid = int(ida[k])
             world.add_cell(*centre_b[k], angle_b[k], p.length, vel[k], omega[k],
                            cid=int(idb[k]))
-        self.ledger.divided_many(mothers, ida, idb, cells.role[ready], self.iteration)
+        self.ledger.divided(mothers, ida, idb, cells.role[ready], self.iteration)
         rows_b = cells.append_copies(ready)     # B inherits role, plasmid, program, ...
         for rows, ids in ((ready, ida), (rows_b, idb)):
             cells.id[rows] = ids
