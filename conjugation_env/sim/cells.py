@@ -180,15 +180,7 @@ class Ledger(_Columns):
 
     def new_cell(self, parent: int, strain: int, iteration: int) -> int:
         """Register a new cell; returns its id."""
-        cid = self.n
-        self._reserve(cid + 1)
-        d = self._data
-        d["id"][cid] = cid
-        d["parent"][cid] = parent
-        d["strain"][cid] = strain
-        d["birth_iteration"][cid] = iteration
-        self.n += 1
-        return cid
+        return int(self.new_cells(np.array([parent]), np.array([strain]), iteration)[0])
 
     def new_cells(self, parents: np.ndarray, strains: np.ndarray, iteration: int
                   ) -> np.ndarray:
@@ -207,27 +199,24 @@ class Ledger(_Columns):
     def divided(self, cids: np.ndarray, daughter_a: np.ndarray, daughter_b: np.ndarray,
                 roles: np.ndarray, iteration: int) -> None:
         """Record that each of ``cids`` divided into ``daughter_a``/``daughter_b``."""
+        self._end(cids, DIVIDED, roles, iteration)
+        self._data["daughter_a"][cids] = daughter_a
+        self._data["daughter_b"][cids] = daughter_b
+
+    def washed_out(self, cid: int, role: int, iteration: int) -> None:
+        """Record that ``cid`` left through an open boundary."""
+        self._end(np.array([cid]), WASHED_OUT, role, iteration)
+
+    def _end(self, cids: np.ndarray, fate: int, roles: np.ndarray | int,
+             iteration: int) -> None:
         d = self._data
         ended = d["fate"][cids] != ALIVE
         if ended.any():
             cid = int(cids[np.flatnonzero(ended)[0]])
             raise RuntimeError(f"cell {cid} already ended as {FATE_NAMES[d['fate'][cid]]}")
-        d["fate"][cids] = DIVIDED
+        d["fate"][cids] = fate
         d["fate_role"][cids] = roles
         d["fate_iteration"][cids] = iteration
-        d["daughter_a"][cids] = daughter_a
-        d["daughter_b"][cids] = daughter_b
-
-    def washed_out(self, cid: int, role: int, iteration: int) -> None:
-        """Record that ``cid`` left through an open boundary."""
-        self._end(cid, WASHED_OUT, role, iteration)
-
-    def _end(self, cid: int, fate: int, role: int, iteration: int) -> None:
-        if self._data["fate"][cid] != ALIVE:
-            raise RuntimeError(f"cell {cid} already ended as {FATE_NAMES[self._data['fate'][cid]]}")
-        self._data["fate"][cid] = fate
-        self._data["fate_role"][cid] = role
-        self._data["fate_iteration"][cid] = iteration
 
     def counts(self) -> dict[str, int]:
         """Number of cells ever created by fate, and in total."""

@@ -324,10 +324,7 @@ class Simulator:
         new_ids = self.ledger.new_cells(np.repeat(mothers, 2),
                                         np.repeat(cells.strain[ready], 2), self.iteration)
         ida, idb = new_ids[0::2], new_ids[1::2]
-        if new_ids[-1] >= len(self.row_of_id):
-            grown = np.full(2 * (int(new_ids[-1]) + 1), -1, dtype=np.int64)
-            grown[: len(self.row_of_id)] = self.row_of_id
-            self.row_of_id = grown
+        self._reserve_ids(int(new_ids[-1]))
         for k, row in enumerate(ready.tolist()):
             body = world.bodies[row]            # the mother's body becomes daughter A
             body.position = centre_a[k]
@@ -700,11 +697,19 @@ class Simulator:
     # ======================================================================
     def _new_id(self, parent: int, strain: int) -> int:
         cid = self.ledger.new_cell(parent, strain, self.iteration)
-        if cid >= len(self.row_of_id):
-            grown = np.full(2 * len(self.row_of_id), -1, dtype=np.int64)
-            grown[: len(self.row_of_id)] = self.row_of_id
-            self.row_of_id = grown
+        self._reserve_ids(cid)
         return cid
+
+    def _reserve_ids(self, top: int) -> None:
+        """Grow ``row_of_id`` (doubling) until cell id ``top`` has a slot."""
+        size = len(self.row_of_id)
+        if top < size:
+            return
+        while size <= top:
+            size *= 2
+        grown = np.full(size, -1, dtype=np.int64)
+        grown[: len(self.row_of_id)] = self.row_of_id
+        self.row_of_id = grown
 
     def add_cell(self, x: float, y: float, angle: float, role: int, strain: int = 0,
                  elongation: tuple[int, int] = (0, 0)) -> int:
