@@ -5,8 +5,8 @@ versions with many divisions, pili and mixes, a large colony on the spatial-inde
 wash-out path, a snapshot/restore continuation, and episodes of every env) and
 hashes the *full* state it ends in: every cell row, the ledger, every body's
 position, angle, velocity and angular velocity, the pili, the random generator's
-state and the counters (the simulator's own state, as a snapshot stores it,
-wall-clock timings left out).  Env cases also hash every observation and reward.
+state and the counters (the simulator's own state, as a snapshot stores it;
+wall-clock timings and the scene's source text left out: they are not state).  Env cases also hash every observation and reward.
 
 ``tests/data/trajectory_digests.json`` holds the digests measured on one
 machine, with that machine's fingerprint (CPU, Python, numpy, scipy, pymunk):
@@ -83,7 +83,7 @@ def sim_digest(sim: Simulator, h: Any = None) -> str:
     h = h or hashlib.sha256()
     meta, arrays = _state(sim)
     for k in sorted(meta):
-        if k not in ("timings", "package_version", "extra"):
+        if k not in ("timings", "package_version", "extra", "scene"):
             _update(h, f"meta.{k}", meta[k])
     for k in sorted(arrays):
         _update(h, k, np.asarray(arrays[k]))
