@@ -115,7 +115,7 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
     from .sim.metrics import MetricsRecorder
     from .sim.render import MovieWriter, save_colony_png, save_timeseries_png
     from .sim.simulator import PlacementError, Simulator
-    from .sim.snapshot import load_snapshot
+    from .sim.snapshot import load_snapshot, save_snapshot
 
     try:
         sc = load_scene(scene)
@@ -173,14 +173,14 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
             if film is not None and sim.iteration % frame_every == 0:
                 film.add_frame(sim)
             if snap_every and sim.iteration % snap_every == 0 and sim.iteration < target:
-                sim.snapshot(snap_path, extra={"metrics": recorder.state()})
+                save_snapshot(sim, snap_path, extra={"metrics": recorder.state()})
     bar.close()
     wall = time.perf_counter() - start
     if not recorder.rows or recorder.rows[-1]["iteration"] != sim.iteration:
         recorder.sample()
 
     recorder.to_csv(out / "metrics.csv")
-    sim.snapshot(out / "final.npz", extra={"metrics": recorder.state()})
+    save_snapshot(sim, out / "final.npz", extra={"metrics": recorder.state()})
     save_colony_png(sim, out / "colony.png", flow_arrows=flow_arrows)
     save_timeseries_png(recorder.table(), out / "timeseries.png",
                         title=f"{sc.name}, seed {seed}")

@@ -8,8 +8,8 @@ import numpy as np
 from click.testing import CliRunner
 
 from conjugation_env.cli import main
-from conjugation_env.sim import Simulator
 from conjugation_env.sim.metrics import read_metrics_csv
+from conjugation_env.sim.snapshot import load_snapshot
 
 
 def run_cli(*args: str):
@@ -32,7 +32,7 @@ def test_run_writes_every_output(tmp_path):
     assert summary["total"] == summary["ledger_alive"] >= 40
     assert set(summary["stage_seconds"]) == {"springs", "division", "elongation",
                                              "conjugation", "washout", "physics"}
-    sim = Simulator.restore(out / "final.npz")
+    sim = load_snapshot(out / "final.npz")[0]
     assert sim.iteration == summary["iterations"]
     assert not [p.name for p in out.iterdir() if p.name.endswith(".tmp")]
 
@@ -74,7 +74,7 @@ def test_resume_continues_like_the_uninterrupted_run(tmp_path):
     assert a.keys() == b.keys()
     for k in a:
         assert np.array_equal(a[k], b[k]), k
-    sa, sb = Simulator.restore(full / "final.npz"), Simulator.restore(part / "final.npz")
+    sa, sb = load_snapshot(full / "final.npz")[0], load_snapshot(part / "final.npz")[0]
     assert np.array_equal(sa.world.positions(), sb.world.positions())
 
 

@@ -6,7 +6,8 @@ wash-out path, a snapshot/restore continuation, and episodes of every env) and
 hashes the *full* state it ends in: every cell row, the ledger, every body's
 position, angle, velocity and angular velocity, the pili, the random generator's
 state and the counters (the simulator's own state, as a snapshot stores it;
-wall-clock timings and the scene's source text left out: they are not state).  Env cases also hash every observation and reward.
+wall-clock timings and the scene's source text left out: they are not state).
+Env cases also hash every observation and reward.
 
 ``tests/data/trajectory_digests.json`` holds the digests measured on one
 machine, with that machine's fingerprint (CPU, Python, numpy, scipy, pymunk):
@@ -61,14 +62,6 @@ def fingerprint() -> dict[str, Any]:
             "cpu_features": sorted(k for k, v in features.items() if v)}
 
 
-def _state(sim: Simulator) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    if hasattr(sim, "to_state"):
-        return sim.to_state()
-    from conjugation_env.sim.snapshot import snapshot_state
-
-    return snapshot_state(sim)
-
-
 def _update(h: Any, key: str, value: Any) -> None:
     h.update(key.encode())
     if isinstance(value, np.ndarray):
@@ -81,7 +74,7 @@ def _update(h: Any, key: str, value: Any) -> None:
 def sim_digest(sim: Simulator, h: Any = None) -> str:
     """SHA-256 of the simulator's full state (see the module docstring)."""
     h = h or hashlib.sha256()
-    meta, arrays = _state(sim)
+    meta, arrays = sim.to_state()
     for k in sorted(meta):
         if k not in ("timings", "package_version", "extra", "scene"):
             _update(h, f"meta.{k}", meta[k])

@@ -55,10 +55,10 @@ Y(end) - Y(start).
 ``Simulator(scene, params, seed)`` is then run to ``start_minutes`` (flow, if
 any, at the scene's ``flow_strength`` parameter; override it with
 ``parameters={"flow_strength": ...}``).  The pre-grown state is kept as an
-in-memory snapshot (:func:`~conjugation_env.sim.snapshot.snapshot_state`) in a
+in-memory state (:meth:`~conjugation_env.sim.Simulator.to_state`) in a
 per-env LRU cache of ``cache_size`` entries (default 32) keyed by the
 simulator seed; every episode, hit or miss, starts from
-:func:`~conjugation_env.sim.snapshot.restore_state` of that snapshot, so a
+:meth:`~conjugation_env.sim.Simulator.from_state` of that state, so a
 seed always gives the same trajectory, and a second reset with the same seed
 costs only the restore (a few ms).  ``cache_hits`` / ``cache_misses`` count them.
 
@@ -113,7 +113,6 @@ from gymnasium import logger, spaces
 from ..sim.params import Parameters
 from ..sim.scene import Scene, load_scene
 from ..sim.simulator import Simulator
-from ..sim.snapshot import restore_state, snapshot_state
 from .observation import (
     CHANNELS,
     SCALAR_NAMES,
@@ -476,14 +475,14 @@ class ConjugationEnv(gym.Env):
             self.cache_misses += 1
             sim = Simulator(self.scene, self.params, seed=sim_seed)
             sim.run(self._start_iteration)
-            entry = snapshot_state(sim)
+            entry = sim.to_state()
             if self.cache_size:
                 self._cache[sim_seed] = entry
                 while len(self._cache) > self.cache_size:
                     self._cache.popitem(last=False)
         meta, arrays = entry
         # fresh copies: the restored simulator must never write into the cached arrays
-        return restore_state(meta, {k: v.copy() for k, v in arrays.items()}), hit
+        return Simulator.from_state(meta, {k: v.copy() for k, v in arrays.items()}), hit
 
     def _parse_action(self, action: Any) -> tuple[bool, float | None]:
         """``(mix now?, flow or None)`` from an action, or ValueError naming both."""
@@ -586,7 +585,7 @@ class ConjugationEnv(gym.Env):
         state = self.__dict__.copy()
         state["_figure"] = state["_image"] = None
         sim = state.pop("_sim")
-        state["_sim_state"] = None if sim is None else snapshot_state(sim)
+        state["_sim_state"] = None if sim is None else sim.to_state()
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -595,4 +594,4 @@ class ConjugationEnv(gym.Env):
         self._sim = None
         if sim_state is not None:
             meta, arrays = sim_state
-            self._sim = restore_state(meta, {k: v.copy() for k, v in arrays.items()})
+            self._sim = Simulator.from_state(meta, {k: v.copy() for k, v in arrays.items()})

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["DONOR", "RECIPIENT", "TRANSCONJUGANT", "ROLE_NAMES", "ALIVE", "DIVIDED",
-           "WASHED_OUT", "FATE_NAMES", "NO_PARTNER", "CellTable", "Ledger"]
+           "WASHED_OUT", "FATE_NAMES", "NO_PARTNER", "CellTable", "Ledger", "IdMap"]
 
 DONOR, RECIPIENT, TRANSCONJUGANT = 0, 1, 2
 ROLE_NAMES = ("donor", "recipient", "transconjugant")
@@ -224,3 +224,41 @@ class Ledger(_Columns):
         out = {name: int(np.count_nonzero(fate == k)) for k, name in enumerate(FATE_NAMES)}
         out["created"] = self.n
         return out
+
+
+class IdMap:
+    """The row of each cell id (``-1``: not alive), indexed like an array.
+
+    ``ids[cid]`` and ``ids[array_of_ids]`` read rows, ``ids[cid] = row`` writes;
+    :meth:`reserve` grows the map (doubling) so that ids up to ``top`` have a slot.
+    """
+
+    def __init__(self, size: int = 64) -> None:
+        self.rows = np.full(max(int(size), 1), -1, dtype=np.int64)
+
+    @classmethod
+    def of(cls, ids: np.ndarray, size: int) -> IdMap:
+        """The map of a table whose row ``k`` holds cell ``ids[k]`` (ids below ``size``)."""
+        out = cls(max(64, size))
+        out.rows[ids] = np.arange(len(ids))
+        return out
+
+    def __getitem__(self, cid):
+        return self.rows[cid]
+
+    def __setitem__(self, cid, row) -> None:
+        self.rows[cid] = row
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def reserve(self, top: int) -> None:
+        """Grow (doubling) until cell id ``top`` has a slot."""
+        size = len(self.rows)
+        if top < size:
+            return
+        while size <= top:
+            size *= 2
+        grown = np.full(size, -1, dtype=np.int64)
+        grown[: len(self.rows)] = self.rows
+        self.rows = grown

@@ -1,7 +1,7 @@
 """Pressure on each cell, read from the contacts of the last physics step.
 
 Two rules decide whether a cell may elongate at a growth tick (see
-:meth:`Simulator._elongate`):
+:mod:`.growth`):
 
 * the paper's: a cell touching ``max_overlap`` shapes or more (cells, walls,
   columns) waits;

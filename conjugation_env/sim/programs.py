@@ -20,12 +20,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
+if TYPE_CHECKING:
+    from .simulator import Simulator
+
 __all__ = ["Program", "TwoComponentOscillator", "StochasticTwoComponentOscillator", "PROGRAMS",
-           "rk4_step"]
+           "rk4_step", "ProgramStage"]
 
 
 class Program:
@@ -205,6 +208,26 @@ class StochasticTwoComponentOscillator(TwoComponentOscillator):
             state += h * (prod - deg) + noise_scale * np.sqrt(prod + deg) * kick
             np.abs(state, out=state)  # reflect at zero
         return state
+
+
+class ProgramStage:
+    """Stage 2 of the iteration: integrate the program of every plasmid carrier by
+    ``network_steps/Gt`` ODE time units (RK4, at least ``network_substeps`` steps
+    and as many more as the program's ``max_step`` needs)."""
+
+    def __init__(self, sim: Simulator) -> None:
+        self.sim = sim
+        p = sim.params
+        self.substeps = sim.program.substeps(p.program_dt, p.network_substeps)
+
+    def __call__(self) -> None:
+        sim = self.sim
+        carriers = np.flatnonzero(sim.cells.plasmid)
+        if len(carriers) == 0:
+            return
+        state = sim.cells.program
+        state[carriers] = sim.program.advance(state[carriers], sim.params.program_dt,
+                                              self.substeps, rng=sim.rng)
 
 
 #: Programs a scene can name.

@@ -35,6 +35,9 @@ A scene file is TOML (``.toml``) or YAML (``.yaml``/``.yml``, read with
     Overrides of :class:`~conjugation_env.sim.params.Parameters`.
 ``monitor``
     ``region = [x0, y0, x1, y1]`` where density is measured (default: all).
+``regions``
+    Named rectangles ``name = [x0, y0, x1, y1]`` that analyses refer to by
+    name (e.g. the traps of ``traps``); they change nothing in the model.
 ``program``
     Name of the intracellular program (see :mod:`programs`), needed by the
     ``program`` effect.
@@ -74,7 +77,8 @@ EFFECTS = ("growth", "division", "conjugation", "program", "washout", "flow")
 SIDES = ("left", "right", "bottom", "top")
 _TOP_KEYS = {"name", "description", "minutes", "effects", "domain", "walls", "obstacles", "flow",
              "mix_at",
-             "populations", "parameters", "monitor", "program", "outputs", "variants"}
+             "populations", "parameters", "monitor", "regions", "program", "outputs",
+             "variants"}
 
 
 class SceneError(ValueError):
@@ -155,6 +159,8 @@ class Scene:
     metrics_interval: float
     flow: FlowSpec | None = None
     mix_at: tuple[float, ...] = ()
+    #: Named rectangles (x0, y0, x1, y1) for analyses (key ``regions``).
+    regions: Mapping[str, tuple[float, float, float, float]] = field(default_factory=dict)
     source: Mapping[str, Any] = field(repr=False, compare=False, default_factory=dict)
 
     @property
@@ -328,6 +334,12 @@ def scene_from_mapping(data: Mapping[str, Any], name: str = "scene",
     monitor = (_region(name, "monitor.region", mon["region"], width, height)
                if "region" in mon else (0.0, 0.0, width, height))
 
+    regions_raw = data.get("regions", {})
+    if not isinstance(regions_raw, Mapping):
+        raise _err(name, "regions", "expected a table of name = [x0, y0, x1, y1]")
+    regions = {str(k): _region(name, f"regions.{k}", v, width, height)
+               for k, v in regions_raw.items()}
+
     program = data.get("program")
     if program is not None and not isinstance(program, str):
         raise _err(name, "program", f"expected a program name, got {program!r}")
@@ -361,7 +373,7 @@ def scene_from_mapping(data: Mapping[str, Any], name: str = "scene",
                  walls=tuple(walls), obstacles=tuple(obstacles), populations=tuple(pops),
                  parameters=dict(params), monitor_region=monitor, program=program,
                  metrics_interval=metrics_interval, flow=flow, mix_at=mix_at,
-                 source=data)
+                 regions=regions, source=data)
 
 
 def _stretches(scene: str, where: str, raw: Any, width: float, height: float

@@ -94,8 +94,8 @@ def _pair_sim():
 def test_check_invariants_detects_broken_bookkeeping(damage):
     sim = _pair_sim()
     if damage == "flag_without_pilus":
-        sim.spring_cells = sim.spring_cells[:0]
-        sim.spring_remaining = sim.spring_remaining[:0]
+        sim.pili.cells = sim.pili.cells[:0]
+        sim.pili.remaining = sim.pili.remaining[:0]
     elif damage == "plasmid_without_role":
         sim.cells.plasmid[0] = False
     elif damage == "ledger_fate":

@@ -205,8 +205,9 @@ def test_mates_are_the_same_for_few_and_many_successful_trials():
     sim.run(120)
     rows = np.arange(sim.cells.n)
     assert len(rows) > 40
-    many = sim._mates(rows)
-    few = [m for k in range(0, len(rows), 8) for m in sim._mates(rows[k:k + 8])]
+    mates = sim.stages["conjugation"].mates
+    many = mates(rows)
+    few = [m for k in range(0, len(rows), 8) for m in mates(rows[k:k + 8])]
     assert len(many) == len(few) == len(rows)
     for r, (a, b) in enumerate(zip(many, few, strict=True)):
         assert np.array_equal(a, b), r

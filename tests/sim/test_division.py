@@ -29,7 +29,7 @@ def test_daughters_have_birth_length_and_no_core_overlap(params):
     angles = [0.0, 0.3, math.pi / 2, -2.0, 3.0, 1.234, 5.5, -0.7]
     sim, mothers = _sim_with_full_cells(angles, params=params, seed=11)
     p = sim.params
-    sim._divide()                      # before any physics step moves them
+    sim.stages["division"]()                      # before any physics step moves them
     sim.check_invariants()
     assert sim.cells.n == 2 * len(mothers)
     for k, mother in enumerate(mothers):
@@ -90,7 +90,7 @@ def test_daughters_inherit_role_plasmid_partner_strain_and_program():
     before = {cid: {c: np.copy(getattr(cells, c)[row_of(sim, cid)])
                     for c in ("role", "plasmid", "partner", "strain", "program")}
               for cid in ids}
-    sim._divide()
+    sim.stages["division"]()
     sim.check_invariants()
     for cid in ids:
         for d in (sim.ledger.column("daughter_a")[cid], sim.ledger.column("daughter_b")[cid]):
@@ -105,7 +105,7 @@ def test_conjugating_cell_does_not_divide_until_the_pilus_ends():
     full = math.ceil(sim.params.length)
     d = sim.add_cell(100, 100, 0.0, DONOR, elongation=(full, 0))
     r = sim.add_cell(100, 109.6, 0.0, RECIPIENT)
-    sim._start_conjugation(row_of(sim, d), row_of(sim, r))
+    sim.stages["conjugation"].start(row_of(sim, d), row_of(sim, r))
     fates = []
     for _ in range(8):
         sim.step()

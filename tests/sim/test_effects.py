@@ -6,15 +6,22 @@ import numpy as np
 import pytest
 
 from conjugation_env.sim import DONOR, RECIPIENT, STAGES, Simulator, scene_from_mapping
+from conjugation_env.sim.conjugation import Conjugation
+from conjugation_env.sim.division import Division
+from conjugation_env.sim.growth import Elongation
+from conjugation_env.sim.physics import Physics
+from conjugation_env.sim.programs import ProgramStage
+from conjugation_env.sim.simulator import STAGE_TABLE
+from conjugation_env.sim.washout import WashOut
 
 from .helpers import scene_mapping
 
-STAGE_METHODS = {"springs": "_update_springs", "program": "_run_program",
-                 "division": "_divide", "elongation": "_elongate",
-                 "conjugation": "_conjugate", "washout": "_wash_out", "flow": "_apply_flow"}
-EFFECT_OF = {"springs": "conjugation", "program": "program", "division": "division",
-             "elongation": "growth", "conjugation": "conjugation", "washout": "washout",
-             "flow": "flow"}
+#: What runs each optional stage: (class, method).
+STAGE_METHODS = {"springs": (Simulator, "_count_down_pili"), "program": (ProgramStage, "__call__"),
+                 "division": (Division, "__call__"), "elongation": (Elongation, "__call__"),
+                 "conjugation": (Conjugation, "__call__"), "washout": (WashOut, "__call__"),
+                 "flow": (Physics, "sample_flow")}
+EFFECT_OF = {name: effect for name, effect in STAGE_TABLE if effect is not None}
 
 
 FLOW = {"inlets": [{"side": "left", "from": 50, "to": 250}],
@@ -73,9 +80,9 @@ def test_stages_of_absent_effects_are_never_called(monkeypatch, effects):
     def boom(self, *a, **k):
         raise AssertionError("stage of an absent effect was called")
 
-    for stage, method in STAGE_METHODS.items():
+    for stage, (owner, method) in STAGE_METHODS.items():
         if EFFECT_OF[stage] not in effects:
-            monkeypatch.setattr(Simulator, method, boom)
+            monkeypatch.setattr(owner, method, boom)
     sim = _populated(effects, program="oscillator")
     sim.run(40)
     assert sim.iteration == 40
@@ -92,7 +99,7 @@ def test_stages_of_present_effects_are_called(monkeypatch, stage):
     def boom(self, *a, **k):
         raise RuntimeError(stage)
 
-    monkeypatch.setattr(Simulator, STAGE_METHODS[stage], boom)
+    monkeypatch.setattr(*STAGE_METHODS[stage], boom)
     sim = _populated([EFFECT_OF[stage]], program="oscillator")
     with pytest.raises(RuntimeError, match=stage):
         sim.run(3)

@@ -29,7 +29,7 @@ def test_drag_carries_a_free_cell_with_the_fluid():
     sim.add_cell(50, 35, 0.0, RECIPIENT)
     sim.run(20)
     v = sim.world.velocities()[0]
-    fluid = sim.flow_field.velocity(sim.world.positions())[0] * sim._flow_scale
+    fluid = sim.flow_field.velocity(sim.world.positions())[0] * sim.physics.flow_scale
     assert fluid[0] > 0 and abs(fluid[1]) < 1e-6 * abs(fluid[0])
     assert v[0] == pytest.approx(fluid[0], rel=0.05)  # relaxed to the local fluid speed
     x0 = sim.world.positions()[0, 0]

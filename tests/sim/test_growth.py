@@ -62,7 +62,7 @@ def test_growth_keeps_the_other_tip_in_place():
         half = 0.5 * (sim.params.length + sim.cells.elongation[0])
         tip_a, tip_b = xy - half * axis, xy + half * axis
         a0 = int(sim.cells.elong_a[0])
-        sim._elongate()  # growth_speed 1: every iteration is a tick
+        sim.stages["elongation"]()  # growth_speed 1: every iteration is a tick
         xy = sim.world.positions()[0].copy()
         half = 0.5 * (sim.params.length + sim.cells.elongation[0])
         if sim.cells.elong_a[0] > a0:     # grew at pole a (-axis): tip b stays

@@ -7,6 +7,7 @@ import pytest
 
 from conjugation_env.sim import DONOR, RECIPIENT, Simulator, scene_from_mapping
 from conjugation_env.sim.metrics import mixing_indices, sample_metrics
+from conjugation_env.sim.snapshot import load_snapshot, save_snapshot
 
 from .helpers import scene_mapping
 
@@ -89,8 +90,8 @@ def test_mix_is_deterministic_and_snapshot_safe(tmp_path):
         s.mix()
         s.run(20)
     assert np.array_equal(a.world.positions(), b.world.positions())
-    a.snapshot(tmp_path / "m.npz")
-    c = Simulator.restore(tmp_path / "m.npz")
+    save_snapshot(a, tmp_path / "m.npz")
+    c = load_snapshot(tmp_path / "m.npz")[0]
     a.run(30)
     c.run(30)
     assert np.array_equal(a.world.positions(), c.world.positions())

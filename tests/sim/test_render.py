@@ -204,7 +204,7 @@ def test_flow_arrows_follow_the_field_times_strength():
     from matplotlib.quiver import Quiver
 
     sim, _ = _program_sim()
-    sim.flow_field, sim.flow_strength = Shear(), 3.0
+    sim.physics.flow_field, sim.physics.flow_strength = Shear(), 3.0
     ax = Figure().add_subplot()
     assert draw_flow_arrows(sim, ax, grid=8)
     assert sim.flow_field.calls == [(8 * 4, 2)]  # 8 x 4 grid on the 200 x 100 domain
@@ -223,20 +223,20 @@ def test_flow_arrows_skip_without_a_usable_field(plain):
     ax = Figure().add_subplot()
     assert not draw_flow_arrows(plain, ax)  # no attribute at all
     sim, _ = _program_sim()
-    sim.flow_field = None
+    sim.physics.flow_field = None
     assert not draw_flow_arrows(sim, ax)
-    sim.flow_field, sim.flow_strength = Shear(), 0.0
+    sim.physics.flow_field, sim.physics.flow_strength = Shear(), 0.0
     assert not draw_flow_arrows(sim, ax)  # still water: nothing to draw
 
     class Wrong:
         def velocity(self, xy):
             return np.zeros(3)
 
-    sim.flow_field, sim.flow_strength = Wrong(), 1.0
+    sim.physics.flow_field, sim.physics.flow_strength = Wrong(), 1.0
     with pytest.warns(RuntimeWarning, match="shape"):
         assert not draw_flow_arrows(sim, ax)
     assert len(ax.collections) == 0
     # flow_arrows=False never asks the field
-    sim.flow_field = Shear()
+    sim.physics.flow_field = Shear()
     render_rgb(sim, 64)
     assert sim.flow_field.calls == []

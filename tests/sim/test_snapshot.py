@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conjugation_env.sim import DONOR, RECIPIENT, Simulator, load_scene, scene_from_mapping
-from conjugation_env.sim.snapshot import SnapshotError
+from conjugation_env.sim.snapshot import SnapshotError, load_snapshot, save_snapshot
 
 from .helpers import assert_same_state, full_state, make_sim, scene_mapping, tube_walls
 
@@ -36,8 +36,8 @@ def _program_sim(seed=6):
 
 def _continue_identically(sim, tmp_path, k, m):
     sim.run(k)
-    path = sim.snapshot(tmp_path / "snap.npz", extra={"note": "hello"})
-    restored = Simulator.restore(path)
+    path = save_snapshot(sim, tmp_path / "snap.npz", extra={"note": "hello"})
+    restored = load_snapshot(path)[0]
     assert_same_state(sim, restored)
     assert restored.seed == sim.seed and restored.params == sim.params
     assert restored.scene.name == sim.scene.name and restored.effects == sim.effects
@@ -81,7 +81,7 @@ def test_restore_keeps_extra_and_metadata(tmp_path):
 
     sim = _plain_sim()
     sim.run(10)
-    sim.snapshot(tmp_path / "s.npz", extra={"metrics": [1, 2, 3]})
+    save_snapshot(sim, tmp_path / "s.npz", extra={"metrics": [1, 2, 3]})
     restored, extra = load_snapshot(tmp_path / "s.npz")
     assert extra == {"metrics": [1, 2, 3]}
     assert restored.iteration == 10
@@ -91,8 +91,8 @@ def test_restore_keeps_extra_and_metadata(tmp_path):
 def test_two_restores_of_one_snapshot_agree(tmp_path):
     sim = _program_sim()
     sim.run(30)
-    path = sim.snapshot(tmp_path / "s.npz")
-    a, b = Simulator.restore(path), Simulator.restore(path)
+    path = save_snapshot(sim, tmp_path / "s.npz")
+    a, b = load_snapshot(path)[0], load_snapshot(path)[0]
     a.run(50)
     b.run(50)
     assert_same_state(a, b)
@@ -102,7 +102,7 @@ def test_snapshot_does_not_change_the_state(tmp_path):
     sim = _plain_sim()
     sim.run(20)
     before = full_state(sim)
-    sim.snapshot(tmp_path / "s.npz")
+    save_snapshot(sim, tmp_path / "s.npz")
     after = full_state(sim)
     for k, v in before.items():
         assert np.array_equal(v, after[k]) if isinstance(v, np.ndarray) else v == after[k], k
@@ -114,7 +114,7 @@ def test_snapshot_keeps_pressure_at_the_next_growth_tick(tmp_path):
     sim.add_cell(100, 100, 0.0, RECIPIENT)
     sim.run(11)                     # the next step (iteration 11) is a growth tick
     assert sim.cells.elongation[0] == 0
-    restored = Simulator.restore(sim.snapshot(tmp_path / "s.npz"))
+    restored = load_snapshot(save_snapshot(sim, tmp_path / "s.npz"))[0]
     restored.step()
     assert restored.cells.elongation[0] == 0, "a squeezed cell grew after restore"
 
@@ -125,7 +125,7 @@ def test_snapshot_keeps_mates_for_the_next_conjugation_trial(tmp_path):
     sim.add_cell(100, 109.6, 0.0, RECIPIENT)
     sim.run(1)                      # contacts exist now; no pilus yet
     assert sim.conjugations == 0
-    restored = Simulator.restore(sim.snapshot(tmp_path / "s.npz"))
+    restored = load_snapshot(save_snapshot(sim, tmp_path / "s.npz"))[0]
     restored.step()
     assert restored.conjugations == 1
 
@@ -136,7 +136,7 @@ def test_snapshot_does_not_perturb_the_physics(tmp_path):
     a.run(150)
     b.run(150)
     assert a.cells.n > 100
-    c = Simulator.restore(a.snapshot(tmp_path / "s.npz"))
+    c = load_snapshot(save_snapshot(a, tmp_path / "s.npz"))[0]
     vmax = np.abs(b.world.velocities()).max()
     assert vmax > 0  # cells are moving
     for _ in range(3):
@@ -155,12 +155,12 @@ def test_snapshot_does_not_perturb_the_physics(tmp_path):
 def good_snapshot(tmp_path):
     sim = _plain_sim()
     sim.run(5)
-    return sim.snapshot(tmp_path / "good.npz")
+    return save_snapshot(sim, tmp_path / "good.npz")
 
 
 def test_missing_snapshot(tmp_path):
     with pytest.raises(SnapshotError, match="no such file"):
-        Simulator.restore(tmp_path / "absent.npz")
+        load_snapshot(tmp_path / "absent.npz")[0]
 
 
 @pytest.mark.parametrize("keep", [0.0, 0.1, 0.5, 0.9])
@@ -168,7 +168,7 @@ def test_truncated_snapshot(good_snapshot, keep):
     data = good_snapshot.read_bytes()
     good_snapshot.write_bytes(data[: int(len(data) * keep)])
     with pytest.raises(SnapshotError, match=r"(unreadable|truncated|corrupt)") as e:
-        Simulator.restore(good_snapshot)
+        load_snapshot(good_snapshot)[0]
     assert str(good_snapshot) in str(e.value)
 
 
@@ -176,7 +176,7 @@ def test_garbage_snapshot(tmp_path):
     path = tmp_path / "garbage.npz"
     path.write_bytes(b"this is not a snapshot at all" * 50)
     with pytest.raises(SnapshotError, match="unreadable"):
-        Simulator.restore(path)
+        load_snapshot(path)[0]
 
 
 def _corrupt_member(path, name: str, out) -> None:
@@ -202,7 +202,7 @@ def test_corrupted_member_data(good_snapshot, tmp_path):
         bad = tmp_path / f"bad_{name}.npz"
         _corrupt_member(good_snapshot, name, bad)
         try:
-            Simulator.restore(bad)
+            load_snapshot(bad)[0]
         except SnapshotError:
             continue
         except Exception as e:  # collect whatever escapes
@@ -231,7 +231,7 @@ def test_npz_without_meta(tmp_path):
     path = tmp_path / "plain.npz"
     np.savez(path, x=np.arange(3))
     with pytest.raises(SnapshotError, match="not a conjugation_env snapshot"):
-        Simulator.restore(path)
+        load_snapshot(path)[0]
 
 
 def test_other_format_version(good_snapshot):
@@ -242,7 +242,7 @@ def test_other_format_version(good_snapshot):
 
     _rewrite(good_snapshot, change)
     with pytest.raises(SnapshotError, match="format version 999"):
-        Simulator.restore(good_snapshot)
+        load_snapshot(good_snapshot)[0]
 
 
 def test_corrupt_metadata(good_snapshot):
@@ -251,7 +251,7 @@ def test_corrupt_metadata(good_snapshot):
 
     _rewrite(good_snapshot, change)
     with pytest.raises(SnapshotError, match="corrupt metadata"):
-        Simulator.restore(good_snapshot)
+        load_snapshot(good_snapshot)[0]
 
 
 @pytest.mark.parametrize("damage", ["drop_column", "short_column", "pilus_to_dead_cell",
@@ -272,7 +272,7 @@ def test_inconsistent_content(good_snapshot, damage):
 
     _rewrite(good_snapshot, change)
     with pytest.raises(SnapshotError, match="inconsistent content") as e:
-        Simulator.restore(good_snapshot)
+        load_snapshot(good_snapshot)[0]
     assert str(good_snapshot) in str(e.value)
 
 

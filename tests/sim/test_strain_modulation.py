@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from conjugation_env.sim import Simulator, load_scene
+from conjugation_env.sim.snapshot import load_snapshot, save_snapshot
 
 
 def _run(modulate=None, seed=3, iterations=900, **params):
@@ -49,8 +50,8 @@ def test_modulation_is_refused_out_of_range_and_survives_snapshots(tmp_path):
             sim.set_strain_modulation(**bad)
     sim.set_strain_modulation(1, conjugation=2.0, growth=0.5)
     sim.run(100)
-    sim.snapshot(tmp_path / "s.npz")
-    back = Simulator.restore(tmp_path / "s.npz")
+    save_snapshot(sim, tmp_path / "s.npz")
+    back = load_snapshot(tmp_path / "s.npz")[0]
     assert back.strain_conjugation.tolist() == [1.0, 2.0]
     assert back.strain_growth.tolist() == [1.0, 0.5]
     sim.run(200)

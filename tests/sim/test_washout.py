@@ -60,7 +60,7 @@ def test_conjugating_cells_stay_until_the_pilus_ends():
     d = sim.add_cell(4, 40, np.pi / 2, DONOR, elongation=(3, 3))
     r = sim.add_cell(4 + 9.6, 40, np.pi / 2, RECIPIENT)   # touching it, beyond the margin
     near = sim.add_cell(6, 80, np.pi / 2, RECIPIENT)
-    sim._start_conjugation(row_of(sim, d), row_of(sim, r))
+    sim.stages["conjugation"].start(row_of(sim, d), row_of(sim, r))
     role_r = TRANSCONJUGANT
     sim.step()
     assert sim.ledger.column("fate")[near] == WASHED_OUT
@@ -101,23 +101,25 @@ def test_wash_out_misses_no_cell_beyond_a_margin_line(scene, query_cells, monkey
     whose pilus the stage itself broke, its mate having left the window, goes at the
     next iteration.)  Both ways: through the spatial index (``query_cells`` 0) and
     with the bulk read these small scenes use by default."""
-    import conjugation_env.sim.simulator as simulator
+    import conjugation_env.sim.washout as washout
 
     if query_cells is not None:
-        monkeypatch.setattr(simulator, "WASHOUT_QUERY_CELLS", query_cells)
+        monkeypatch.setattr(washout, "WASHOUT_QUERY_CELLS", query_cells)
     sc = load_scene(scene)
     sim = Simulator(sc, sc.build_parameters({}), seed=2)
-    coord, sign, limit, along, lo, hi = sim._boundaries
+    bounds = sim.stages["washout"].boundaries
+    coord, sign, limit, along, lo, hi = (bounds.coord, bounds.sign, bounds.limit,
+                                         bounds.along, bounds.lo, bounds.hi)
     for _ in range(sim.params.minutes_to_iterations(1000)):
-        for name, method in sim._stage_methods:
+        for name, stage in sim.stages.items():
             if name == "washout":
                 held = sim.cells.id[sim.cells.conjugating].copy()
-            method()
+            stage()
             if name == "washout":
                 xy = sim.world.positions()
                 a = xy[:, along]
                 beyond = ((xy[:, coord] * sign > limit) & (a >= lo) & (a <= hi)).any(axis=1)
-                outside = ((xy < 0) | (xy > sim._window)).any(axis=1)
+                outside = ((xy < 0) | (xy > bounds.window)).any(axis=1)
                 missed = (beyond | outside) & ~np.isin(sim.cells.id, held)
                 assert not missed.any(), f"iteration {sim.iteration}"
         sim.cells.column("age")[:] += 1

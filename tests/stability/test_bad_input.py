@@ -18,7 +18,7 @@ from click.testing import CliRunner
 
 from conjugation_env.cli import main
 from conjugation_env.sim import SceneError, Simulator, load_scene, scene_from_mapping
-from conjugation_env.sim.snapshot import SnapshotError
+from conjugation_env.sim.snapshot import SnapshotError, load_snapshot, save_snapshot
 
 from ..sim.helpers import scene_mapping
 
@@ -101,7 +101,7 @@ def snap(tmp_path_factory):
     sim = Simulator(sc, seed=3)
     sim.run(60)
     path = tmp_path_factory.mktemp("snap") / "good.npz"
-    sim.snapshot(path)
+    save_snapshot(sim, path)
     with np.load(path, allow_pickle=False) as npz:
         return {k: npz[k] for k in npz.files}
 
@@ -160,7 +160,7 @@ def test_inconsistent_snapshot_is_refused(tmp_path, snap, damage):
         a = _with_meta(a, meta)
     path = _write(tmp_path, a)
     with pytest.raises(SnapshotError) as e:
-        Simulator.restore(path)
+        load_snapshot(path)[0]
     assert str(path) in str(e.value)
 
 
@@ -178,7 +178,7 @@ def test_snapshot_with_a_non_finite_body_state(tmp_path, snap, column, bad):
     a[column] = col
     path = _write(tmp_path, a)
     try:
-        sim = Simulator.restore(path)
+        sim = load_snapshot(path)[0]
     except SnapshotError as e:
         assert str(path) in str(e)
         return

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conjugation_env.sim import Simulator
+from conjugation_env.sim.snapshot import load_snapshot
 
 CMD = [sys.executable, "-m", "conjugation_env.cli", "run", "plain", "--snapshot-every", "50",
        "--no-progress"]
@@ -59,12 +59,12 @@ def test_sigkill_after_first_snapshot_then_resume(tmp_path):
             assert f.name.startswith("."), f"stray temporary under a final name: {f.name}"
             continue
         if f.suffix == ".npz":
-            Simulator.restore(f)              # complete, loadable
+            load_snapshot(f)[0]              # complete, loadable
             with np.load(f, allow_pickle=False) as npz:
                 assert "meta" in npz.files
     assert not (killed / "final.npz").exists()
     # resume to 200 minutes (the snapshot is at 50 min or later, before 2000)
-    restored = Simulator.restore(snap)
+    restored = load_snapshot(snap)[0]
     assert 0 < restored.minutes < 2000
     minutes = max(200, restored.minutes + 50)
     done = subprocess.run([*CMD, "--minutes", f"{minutes:g}", "--out", str(killed),

@@ -1,0 +1,159 @@
+"""The fluid coupling (the flow stage) and the physics step (stage 7), with substep control.
+
+:class:`Physics` owns the scene's steady Stokes flow (for scenes with the
+``flow`` effect), its current strength, and the number of pymunk substeps
+each iteration takes:
+
+* ``substeps`` (the parameter) at least;
+* more while a pilus exists if the spring is stiff: Chipmunk applies a
+  spring's force explicitly, stable only while stiffness < m_red*(2/h)**2 (h
+  the substep, m_red the reduced mass of two birth-length cells); with a
+  safety factor of 2 on h (:attr:`Physics.pilus_substeps`);
+* more when the flow would carry any point of a cell further than ``width /
+  2`` in one substep (:meth:`Physics.sample_flow`);
+* at least half the previous iteration's count: pymunk warm-starts each
+  contact with its last impulse scaled by the ratio of the new step to the
+  old, and a jump from 13 substeps to 1 kicked resting cells 13-fold
+  (measured: 0.73 cell widths of overlap at 10x flow).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..checks import number
+
+if TYPE_CHECKING:
+    from .flow import FlowField
+    from .simulator import Simulator
+
+__all__ = ["Physics"]
+
+
+class Physics:
+    """The flow stage and the physics stage of one simulator (see the module docstring)."""
+
+    def __init__(self, sim: Simulator) -> None:
+        self.sim = sim
+        p = sim.params
+        #: The scene's steady Stokes flow for unit strength (None without ``flow``).
+        self.flow_field: FlowField | None = None
+        #: Mean inlet speed now (lattice units per minute).
+        self.flow_strength = 0.0
+        self._flow_scale = 0.0
+        if "flow" in sim.effects:
+            from .flow import FlowField
+
+            self.flow_field = FlowField.for_scene(sim.scene, p.flow_grid)
+            self.set_flow_strength(p.flow_strength)
+        self._substeps_now = p.substeps
+        #: Substeps of the last physics step: the next one takes at least half as many.
+        self.last_substeps = p.substeps
+        #: Physics substeps taken so far (more than iterations*substeps if the flow
+        #: or a stiff pilus forced extra ones).
+        self.substeps_taken = 0
+        #: Substeps needed while a pilus exists (see the module docstring).
+        self.pilus_substeps = self._pilus_substeps()
+        self._fluid: np.ndarray | None = None  # fluid velocity at the cells, this iteration
+        #: Rows the fluid does not push this iteration (flow compression guard).
+        self._shielded: np.ndarray | None = None
+
+    def _pilus_substeps(self) -> int:
+        sim, p = self.sim, self.sim.params
+        if "conjugation" not in sim.effects or p.spring_stiffness == 0:
+            return p.substeps
+        m_red = 0.5 * p.bac_mass
+        h_max = 0.5 * 2.0 * math.sqrt(m_red / p.spring_stiffness)
+        return max(p.substeps, math.ceil(p.pymunk_steps / h_max - 1e-12))
+
+    @property
+    def flow_scale(self) -> float:
+        """Fluid velocity per unit of the field, in lattice units per physics time unit."""
+        return self._flow_scale
+
+    def set_flow_strength(self, strength: float) -> None:
+        """Set the mean inlet speed (lattice units per minute); takes effect at once."""
+        if self.flow_field is None:
+            raise ValueError("this scene has no flow effect")
+        strength = number("flow strength", strength, lo=0.0, unit="lattice units per minute")
+        p = self.sim.params
+        self.flow_strength = strength
+        self._flow_scale = strength / (p.iterations_per_minute * p.pymunk_steps)
+
+    def sample_flow(self) -> None:
+        """The flow stage: sample the fluid velocity at every cell (bulk) for this
+        iteration's physics, and ask for more substeps if any point of a cell would
+        move more than ``width / 2`` in one.
+
+        A cell's fastest point moves at its centre's speed (the larger of its own
+        and the fluid's, toward which it relaxes) plus ``|angular velocity|`` times
+        its half-length (the tips).  With at most ``width / 2`` per substep, two
+        cells closing head-on start a contact at most ``width`` (half a cell width)
+        deep: pymunk has no swept collisions, so the first contact it sees is
+        already that deep.
+
+        Compression guard: a cell with a contact deeper than ``flow_compression``
+        cell widths is not pushed by the fluid in this iteration.  pymunk's
+        contacts give way under a steady load (a pile of rods pressed by the
+        drag into a trap wall reached 0.93 cell widths of overlap at 10x flow);
+        at the scenes' own flows the guard holds about 1 cell in 5000 per
+        iteration.
+        """
+        sim = self.sim
+        if sim.cells.n == 0 or self.flow_strength == 0.0:
+            return
+        world, p = sim.world, sim.params
+        fluid = self.flow_field.velocity(world.positions()) * self._flow_scale
+        self._fluid = fluid
+        ra, rb, depth = world.contacts()
+        deep = depth > p.flow_compression * 2 * p.width
+        if deep.any():
+            rows = np.concatenate([ra[deep], rb[deep]])
+            self._shielded = np.unique(rows[rows >= 0])
+        v = world.velocities()
+        centre = np.sqrt(np.maximum((fluid * fluid).sum(axis=1), (v * v).sum(axis=1)))
+        tips = np.abs(world.angular_velocities()) * (0.5 * (p.length + sim.cells.elongation))
+        fastest = float((centre + tips).max())
+        need = math.ceil(fastest * p.pymunk_steps / (0.5 * p.width))
+        if need > self._substeps_now:
+            self._substeps_now = need
+
+    def step(self) -> None:
+        """Stage 7: the pymunk step, in as many substeps as this iteration needs.
+
+        With a flow, each substep of length h gets a force on every cell,
+        ``m*(v*(e - d) + u*(1 - e))/h`` (u the fluid velocity, v the cell's, d =
+        damping**h the damping pymunk applies, e = d*exp(-flow_drag*h)), so
+        that pymunk's velocity update gives ``u + (v - u)*e``: the surface
+        friction and the drag relax a cell toward the moving fluid, not toward
+        rest.  (Forces act after pymunk has moved the bodies with their
+        previous velocity, as its own damping does.)  A cell shielded by the
+        flow's compression guard gets no force: only the surface friction acts
+        on it, as without a flow.
+        """
+        sim = self.sim
+        sub, fluid, world = self._substeps_now, self._fluid, sim.world
+        if len(sim.pili) and self.pilus_substeps > sub:
+            sub = self.pilus_substeps
+        sub = max(sub, (self.last_substeps + 1) // 2)
+        self.last_substeps = sub
+        if fluid is None:
+            world.step(sub)
+        else:
+            p = sim.params
+            h = p.pymunk_steps / sub
+            d = p.damping ** h
+            e = d * math.exp(-p.flow_drag * h)
+            mass = world.rod_mass(p.length + sim.cells.elongation)[:, None]
+            if self._shielded is not None:
+                mass[self._shielded] = 0.0
+            push = mass * fluid * ((1.0 - e) / h)
+            for _ in range(sub):
+                world.set_forces(mass * world.velocities() * ((e - d) / h) + push)
+                world.step(1, dt=h)
+            self._fluid = self._shielded = None
+        self.substeps_taken += sub
+        self._substeps_now = sim.params.substeps
