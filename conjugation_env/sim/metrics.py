@@ -41,7 +41,7 @@ import json
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -53,7 +53,47 @@ if TYPE_CHECKING:
     from .simulator import Simulator
 
 __all__ = ["sample_metrics", "velocity_gradient", "mixing_indices", "MetricsRecorder",
-           "read_metrics_csv"]
+           "read_metrics_csv", "Positions", "tracked_positions", "matched_centres",
+           "velocity_gradient_since"]
+
+
+class Positions(NamedTuple):
+    """The living cells' centres at one time: ``ids`` sorted, ``xy`` in that order,
+    ``minutes`` the simulated time."""
+
+    ids: np.ndarray
+    xy: np.ndarray
+    minutes: float
+
+
+def tracked_positions(sim: Simulator) -> Positions:
+    """The centres of the living cells now, sorted by cell id (copies)."""
+    order = np.argsort(sim.cells.id)
+    xy = sim.world.positions()[order] if sim.cells.n else np.zeros((0, 2))
+    return Positions(sim.cells.id[order].copy(), xy.copy(), sim.minutes)
+
+
+def matched_centres(previous: Positions, sim: Simulator) -> tuple[np.ndarray, np.ndarray]:
+    """Centres then and now of the cells alive at both times (a grown cell is the
+    same cell; daughters are new cells), in order of cell id."""
+    ids0, xy0, _ = previous
+    ids = sim.cells.id
+    order = np.argsort(ids)
+    pos = np.searchsorted(ids0, ids[order])
+    pos = np.minimum(pos, max(len(ids0) - 1, 0))
+    both = (ids0[pos] == ids[order]) if len(ids0) else np.zeros(len(ids), dtype=bool)
+    return xy0[pos[both]], sim.world.positions()[order[both]]
+
+
+def velocity_gradient_since(previous: Positions, sim: Simulator,
+                            minutes: float | None = None) -> float:
+    """:func:`velocity_gradient` of the cells' displacements from ``previous`` to now,
+    about the domain centre along the scene's axis; ``minutes``: the time between
+    the two (default: the difference of the simulated times)."""
+    xy0, xy1 = matched_centres(previous, sim)
+    scene = sim.scene
+    dt = sim.minutes - previous.minutes if minutes is None else minutes
+    return velocity_gradient(xy0, xy1, dt, (scene.width / 2, scene.height / 2), scene.axis)
 
 
 def velocity_gradient(xy0: np.ndarray, xy1: np.ndarray, minutes: float,
@@ -74,12 +114,11 @@ def velocity_gradient(xy0: np.ndarray, xy1: np.ndarray, minutes: float,
     return float(d0 @ (speed - speed.mean()) / (d0 @ d0))
 
 
-def sample_metrics(sim: Simulator, previous: tuple[np.ndarray, np.ndarray, float] | None = None
-                   ) -> dict[str, float]:
+def sample_metrics(sim: Simulator, previous: Positions | None = None) -> dict[str, float]:
     """All metrics of the current state (see the module docstring).
 
-    ``previous``: ``(sorted cell ids, their centres, minutes)`` of an earlier
-    sample, from which ``velocity_gradient`` is measured (0 without it).
+    ``previous``: the :func:`tracked_positions` of an earlier sample, from which
+    ``velocity_gradient`` is measured (0 without it).
     """
     p, cells, world, scene = sim.params, sim.cells, sim.world, sim.scene
     counts = sim.counts()
@@ -106,17 +145,8 @@ def sample_metrics(sim: Simulator, previous: tuple[np.ndarray, np.ndarray, float
         rel = ang - axis
         row["order_cos"] = float(np.mean(np.abs(np.cos(rel))))
         row["order_nematic"] = float(np.mean(np.cos(2 * rel)))
-        row["velocity_gradient"] = 0.0
-        if previous is not None:
-            ids0, xy0, minutes0 = previous
-            ids = cells.id
-            order = np.argsort(ids)
-            pos = np.searchsorted(ids0, ids[order])
-            pos = np.minimum(pos, max(len(ids0) - 1, 0))
-            both = (ids0[pos] == ids[order]) if len(ids0) else np.zeros(n, dtype=bool)
-            row["velocity_gradient"] = velocity_gradient(
-                xy0[pos[both]], xy[order[both]], sim.minutes - minutes0,
-                (scene.width / 2, scene.height / 2), scene.axis)
+        row["velocity_gradient"] = (0.0 if previous is None
+                                    else velocity_gradient_since(previous, sim))
         ra, rb, depth = world.contacts()
         frac = np.sort(depth) / (2 * p.width)  # sorted: a sum independent of pair order
         row["overlap_mean"] = float(frac.mean()) if len(frac) else 0.0
@@ -182,7 +212,7 @@ class MetricsRecorder:
         self.interval = float(interval)
         self._per_sample = self.interval * sim.params.iterations_per_minute  # iterations
         self.rows: list[dict[str, float]] = []
-        self._previous: tuple[np.ndarray, np.ndarray, float] | None = None
+        self._previous: Positions | None = None
 
     def _due(self, k: int) -> int:
         """First iteration at or after ``k`` intervals."""
@@ -200,9 +230,7 @@ class MetricsRecorder:
         sim = self.sim
         row = sample_metrics(sim, self._previous)
         self.rows.append(row)
-        order = np.argsort(sim.cells.id)
-        xy = sim.world.positions()[order] if sim.cells.n else np.zeros((0, 2))
-        self._previous = (sim.cells.id[order].copy(), xy.copy(), sim.minutes)
+        self._previous = tracked_positions(sim)
         return row
 
     def table(self) -> dict[str, np.ndarray]:
@@ -246,7 +274,7 @@ class MetricsRecorder:
         """Continue from :meth:`state` output (e.g. a snapshot's extra data)."""
         self.rows = [dict(r) for r in state.get("rows", [])]
         prev = state.get("previous")
-        self._previous = None if prev is None else (
+        self._previous = None if prev is None else Positions(
             np.asarray(prev["ids"], dtype=np.int64),
             np.asarray(prev["xy"], dtype=float).reshape(-1, 2), float(prev["minutes"]))
 
