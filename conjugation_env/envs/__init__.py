@@ -1,4 +1,4 @@
-"""Gymnasium environments over the simulator (this subpackage imports gymnasium).
+"""Gymnasium environments over the simulator, and the PettingZoo env ``strains_v0``.
 
 ========================================  =============================================
 id                                        what the agent does
@@ -12,33 +12,41 @@ id                                        what the agent does
 spaces, rewards and info, and :mod:`.observation` for the observation layout.
 
 The PettingZoo env ``strains_v0`` (one agent per strain: conjugation effort and
-growth, see :mod:`.strains`) is ``conjugation_env.strains_v0``; its class
-:class:`StrainsParallelEnv` is exported here too, imported on first access (it
-needs pettingzoo, the gymnasium envs do not).
+growth, see :mod:`.strains`) is ``conjugation_env.strains_v0``.
+
+Both kinds wrap one gym-free episode engine (:mod:`.engine`: time grid,
+pre-growth, reset cache, seeding) and share the observation layout
+(:mod:`.observation`), the action checks (:mod:`.spaces`) and rendering
+(:mod:`.rendering`).  The names below are imported on first access, so that
+``conjugation_env.envs.engine`` and ``.observation`` import without gymnasium;
+the env classes need gymnasium (``StrainsParallelEnv`` pettingzoo too).
 """
 
 from __future__ import annotations
 
-from typing import Any
+import importlib
+from typing import TYPE_CHECKING, Any
 
-import gymnasium
-
-from .conjugation import ACTION_MODES, ConjugationEnv, decision_count
-from .flow import FlowEnv
-from .mixing import MixingEnv
-from .registration import ENV_IDS, register_envs
+if TYPE_CHECKING:
+    import gymnasium
 
 __all__ = ["ACTION_MODES", "ConjugationEnv", "MixingEnv", "FlowEnv", "ENV_IDS", "register_envs",
-           "decision_count", "make", "StrainsParallelEnv"]
+           "decision_count", "make", "StrainsParallelEnv", "EpisodeEngine",
+           "ObservationLayout"]
+
+#: Name -> the submodule that defines it (imported on first access).
+_HOMES = {"ACTION_MODES": "conjugation", "ConjugationEnv": "conjugation", "MixingEnv": "mixing",
+          "FlowEnv": "flow", "ENV_IDS": "registration", "register_envs": "registration",
+          "decision_count": "engine", "EpisodeEngine": "engine",
+          "ObservationLayout": "observation", "StrainsParallelEnv": "strains"}
 
 
 def __getattr__(name: str) -> Any:
-    """``StrainsParallelEnv``, imported on first access (it needs pettingzoo)."""
-    if name == "StrainsParallelEnv":
-        from .strains import StrainsParallelEnv
-
-        return StrainsParallelEnv
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    """The names of :data:`__all__`, each imported from its submodule on first access."""
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f".{home}", __name__), name)
 
 
 def make(env_id: str = "conjugation_env/Conjugation-v0", *,
@@ -49,6 +57,10 @@ def make(env_id: str = "conjugation_env/Conjugation-v0", *,
     An explicit ``max_episode_steps`` wins.  ``kwargs`` are the env's, plus
     ``gymnasium.make``'s own ``disable_env_checker``.
     """
+    import gymnasium
+
+    from .registration import register_envs
+
     register_envs()
     if max_episode_steps is None:
         spec = gymnasium.spec(env_id)

@@ -3,7 +3,7 @@
 ## Description
 A population of rod-shaped bacteria (donors, recipients, transconjugants) in a
 shipped scene or a scene file, simulated by :class:`conjugation_env.sim.Simulator`
-(the DiSCUS model, see MODEL.md).  The colony is first grown, with no agent,
+(the DiSCUS model, see ``docs/model.md``).  The colony is first grown, with no agent,
 to ``start_minutes``; then the agent decides every ``decision_minutes``
 simulated minutes until ``end_minutes``.  The goal is to spread the plasmid:
 the reward is the rise in the conjugation frequency Y = T/(R+T).
@@ -41,6 +41,10 @@ All float32 in [0, 1] (see :mod:`conjugation_env.envs.observation`):
 * ``flat_obs=True``: one ``Box(0, 1, (3*H*W + 8,))``, the grid raveled (C-order)
   then the scalars, for ``MlpPolicy``.
 
+``env.observation_layout`` (an
+:class:`~conjugation_env.envs.observation.ObservationLayout`) names the parts of
+either form: ``env.observation_layout.split(obs)["washed_out"]``.
+
 ## Rewards
 Per decision: ``Y(now) - Y(previous decision)`` minus ``mix_cost`` for a mix
 performed, minus the flow-energy cost ``flow_cost * (u / max_flow)**2 *
@@ -50,6 +54,8 @@ episode).  Without costs the return is
 Y(end) - Y(start).
 
 ## Starting state and the reset cache
+The episode engine (:class:`~conjugation_env.envs.engine.EpisodeEngine`, shared
+with ``strains_v0``) owns the time grid, pre-growth and this cache.
 ``reset(seed=s)`` seeds the env's generator, which draws the simulator seed
 (from ``range(initial_states)`` if that is set, else from [0, 2**31 - 1));
 ``Simulator(scene, params, seed)`` is then run to ``start_minutes`` (flow, if
@@ -83,6 +89,7 @@ step, mix included; ``stage_seconds``: by stage); it is always in
 :attr:`ConjugationEnv.last_step_seconds`.
 
 ## Rendering
+(:mod:`conjugation_env.envs.rendering`, shared with ``strains_v0``)
 ``"rgb_array"``: ``(H, W, 3)`` uint8 frames from
 :func:`conjugation_env.sim.render.render_rgb` (``render_width`` pixels wide,
 even sizes, time and counts written in the corner, flow arrows in flow
@@ -99,28 +106,30 @@ under ``gymnasium.vector.AsyncVectorEnv`` and SB3's ``SubprocVecEnv``.
 
 from __future__ import annotations
 
-import math
 import time
-from collections import OrderedDict
 from collections.abc import Mapping
 from os import PathLike
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import logger, spaces
+from gymnasium import spaces
 
-from ..sim.params import Parameters
-from ..sim.scene import Scene, load_scene
+from ..checks import integer, number
+from ..sim.scene import Scene
 from ..sim.simulator import Simulator
+from .engine import CACHE_SIZE, EpisodeEngine, decision_count
 from .observation import (
-    CHANNELS,
-    SCALAR_NAMES,
-    capacity,
-    occupancy_grid,
+    GRID_SHAPE,
+    MAX_FLOW,
+    ObservationLayout,
+    check_grid_shape,
+    role_grid,
     scalar_vector,
     washed_out_by_role,
 )
+from .rendering import RENDER_FPS, RENDER_MODES, RENDER_WIDTH, Renderer
+from .spaces import box_action, discrete_action, observation_space
 
 __all__ = ["ConjugationEnv", "ACTION_MODES", "decision_count"]
 
@@ -132,62 +141,18 @@ SCENE = "mixing"
 DECISION_MINUTES = 20.0
 START_MINUTES = 120.0
 MIX_BUDGET = 1
-#: Default largest flow (lattice units per minute; the traps:strong condition).
-MAX_FLOW = 150.0
-#: Default grid (rows, columns): the smallest that SB3's NatureCNN accepts.
-GRID_SHAPE = (36, 36)
-GRID_MIN, GRID_MAX = 4, 512
-#: Reset cache entries (pre-grown snapshots) kept per env.
-CACHE_SIZE = 32
-#: Frames per second of rendered videos (one frame per decision).
-RENDER_FPS = 4
-RENDER_WIDTH = 480
 #: Second action component above which a "flow+mix" action mixes.
 MIX_THRESHOLD = 0.0
-#: Simulator seeds are drawn from [0, SEED_LIMIT).
-SEED_LIMIT = 2**31 - 1
-_NON_INTERACTIVE = {"agg", "cairo", "pdf", "pgf", "ps", "svg", "template"}
+#: The other defaults come with their owners: MAX_FLOW (150 lattice units per minute,
+#: traps:strong) and GRID_SHAPE (36 x 36) from .observation, CACHE_SIZE (32) from
+#: .engine, RENDER_FPS (4) and RENDER_WIDTH (480) from .rendering.
 
 
-def decision_count(start_minutes: float, end_minutes: float, decision_minutes: float) -> int:
-    """Decisions in an episode from ``start_minutes`` to ``end_minutes`` (the last
-    interval may be shorter than ``decision_minutes``)."""
-    return max(1, math.ceil((end_minutes - start_minutes) / decision_minutes - 1e-9))
-
-
-def _real(name: str, value: Any, *, lo: float | None = None, lo_open: bool = False,
-          what: str = "") -> float:
-    """``value`` as a finite float >= lo (> lo if ``lo_open``), else ValueError naming it."""
-    bound = "" if lo is None else f" {'>' if lo_open else '>='} {lo:g}"
-    unit = f" ({what})" if what else ""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
-        raise ValueError(f"{name}={value!r}: expected a finite number{bound}{unit}")
-    v = float(value)
-    if not math.isfinite(v) or (lo is not None and (v <= lo if lo_open else v < lo)):
-        raise ValueError(f"{name}={value!r}: expected a finite number{bound}{unit}")
-    return v
-
-
-def _integer(name: str, value: Any, lo: int, hi: int | None = None) -> int:
-    rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
-    if (isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer))
-            or value < lo or (hi is not None and value > hi)):
-        raise ValueError(f"{name}={value!r}: expected an integer {rng}")
-    return int(value)
-
-
-def _grid_shape(value: Any) -> tuple[int, int]:
-    msg = (f"grid_shape={value!r}: expected an integer or a pair (rows, columns) of integers "
-           f"in [{GRID_MIN}, {GRID_MAX}]")
-    if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
-        value = (value, value)
-    if not isinstance(value, (tuple, list)) or len(value) != 2:
-        raise ValueError(msg)
-    try:
-        rows, cols = (_integer("grid_shape", v, GRID_MIN, GRID_MAX) for v in value)
-    except ValueError:
-        raise ValueError(msg) from None
-    return rows, cols
+def _action_space(action_mode: str) -> spaces.Space:
+    """``Discrete(2)`` for "mix", else ``Box(-1, 1)`` of 1 ("flow") or 2 ("flow+mix")."""
+    if action_mode == "mix":
+        return spaces.Discrete(2)
+    return spaces.Box(-1.0, 1.0, (1 if action_mode == "flow" else 2,), dtype=np.float32)
 
 
 class ConjugationEnv(gym.Env):
@@ -240,7 +205,7 @@ class ConjugationEnv(gym.Env):
         Frame width in pixels (even, in [16, 2000]); height follows the domain.
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": RENDER_FPS}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": RENDER_FPS}
 
     def __init__(self, scene: str | PathLike | Scene = SCENE, action_mode: str = "mix", *,
                  decision_minutes: float = DECISION_MINUTES,
@@ -256,89 +221,45 @@ class ConjugationEnv(gym.Env):
             raise ValueError(f"action_mode={action_mode!r}: expected one of "
                              f"{', '.join(repr(m) for m in ACTION_MODES)}")
         self.action_mode = action_mode
-        self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
-        if parameters is not None and not isinstance(parameters, Mapping):
-            raise ValueError(f"parameters={parameters!r}: expected a mapping of parameter "
-                             "overrides (name -> value)")
-        self.params: Parameters = self.scene.build_parameters(parameters)
+        #: The episode engine: time grid, pre-growth, reset cache, live simulator.
+        self.engine = EpisodeEngine(
+            scene, parameters, decision_minutes=decision_minutes, start_minutes=start_minutes,
+            end_minutes=end_minutes, cache_size=cache_size, initial_states=initial_states)
+        engine = self.engine
+        self.scene, self.params = engine.scene, engine.params
+        self.decision_minutes, self.start_minutes = engine.decision_minutes, engine.start_minutes
+        self.end_minutes, self.n_decisions = engine.end_minutes, engine.n_decisions
+        self.cache_size, self.initial_states = engine.cache_size, engine.initial_states
         self.controls_flow = action_mode in ("flow", "flow+mix")
         self.controls_mix = action_mode in ("mix", "flow+mix")
         if self.controls_flow and "flow" not in self.scene.effects:
             raise ValueError(f"action_mode={action_mode!r} needs a scene with the 'flow' effect; "
                              f"scene {self.scene.name!r} has {sorted(self.scene.effects)} "
                              "(use action_mode='mix', or a flow scene such as 'traps')")
-        ipm = self.params.iterations_per_minute
-        self.decision_minutes = _real("decision_minutes", decision_minutes, lo=0.0,
-                                      lo_open=True, what="simulated minutes")
-        if self.decision_minutes * ipm < 1.0:
-            raise ValueError(f"decision_minutes={decision_minutes!r}: expected at least one "
-                             f"iteration ({1.0 / ipm:.4g} simulated minutes)")
-        self.start_minutes = _real("start_minutes", start_minutes, lo=0.0,
-                                   what="simulated minutes")
-        end = self.scene.minutes if end_minutes is None else end_minutes
-        self.end_minutes = _real("end_minutes", end, lo=self.start_minutes, lo_open=True,
-                                 what="simulated minutes, after start_minutes")
-        budget = _integer("mix_budget", mix_budget, 0)
+        budget = integer("mix_budget", mix_budget, lo=0)
         self.mix_budget = budget if self.controls_mix else 0  # no mixing in "flow" mode
-        self.mix_cost = _real("mix_cost", mix_cost, lo=0.0, what="units of Y per mix")
-        self.max_flow = _real("max_flow", max_flow, lo=0.0, lo_open=True,
-                              what="lattice units per minute")
-        self.flow_cost = _real("flow_cost", flow_cost, lo=0.0,
-                               what="units of Y per episode at max_flow")
-        self.grid_shape = _grid_shape(grid_shape)
+        self.mix_cost = number("mix_cost", mix_cost, lo=0.0, unit="units of Y per mix")
+        self.max_flow = number("max_flow", max_flow, lo=0.0, lo_open=True,
+                               unit="lattice units per minute")
+        self.flow_cost = number("flow_cost", flow_cost, lo=0.0,
+                                unit="units of Y per episode at max_flow")
+        self.grid_shape = check_grid_shape(grid_shape)
         self.flat_obs = bool(flat_obs)
-        self.cache_size = _integer("cache_size", cache_size, 0)
-        self.initial_states = (None if initial_states is None
-                               else _integer("initial_states", initial_states, 1))
         self.timing_info = bool(timing_info)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode={render_mode!r}: expected None or one of "
-                             f"{self.metadata['render_modes']}")
-        self.render_mode = render_mode
-        self.render_width = _integer("render_width", render_width, 16, 2000)
-        if self.render_width % 2:
-            raise ValueError(f"render_width={render_width!r}: expected an even number of "
-                             "pixels (video encoders need even sizes)")
-
-        # --- the episode's time grid (iterations) ---
-        self.n_decisions = decision_count(self.start_minutes, self.end_minutes,
-                                          self.decision_minutes)
-        m2i = self.params.minutes_to_iterations
-        self._start_iteration = m2i(self.start_minutes)
-        self._targets = [m2i(min(self.start_minutes + (k + 1) * self.decision_minutes,
-                                 self.end_minutes)) for k in range(self.n_decisions)]
-        self._episode_iterations = max(1, self._targets[-1] - self._start_iteration)
-        self._capacity = capacity(self.scene, self.params)
+        self._renderer = Renderer(render_mode, render_width, RENDER_FPS)
+        self.render_mode, self.render_width = render_mode, self._renderer.render_width
 
         # --- spaces ---
-        if action_mode == "mix":
-            self.action_space = spaces.Discrete(2)
-        else:
-            self.action_space = spaces.Box(-1.0, 1.0, (1 if action_mode == "flow" else 2,),
-                                           dtype=np.float32)
-        rows, cols = self.grid_shape
-        grid = spaces.Box(0.0, 1.0, (len(CHANNELS), rows, cols), dtype=np.float32)
-        scalars = spaces.Box(0.0, 1.0, (len(SCALAR_NAMES),), dtype=np.float32)
-        if self.flat_obs:
-            self.observation_space = spaces.Box(
-                0.0, 1.0, (int(np.prod(grid.shape)) + scalars.shape[0],), dtype=np.float32)
-        else:
-            self.observation_space = spaces.Dict({"grid": grid, "scalars": scalars})
+        #: The named parts of an observation (:meth:`ObservationLayout.split`).
+        self.observation_layout = ObservationLayout(self.grid_shape, flat=self.flat_obs)
+        self.action_space = _action_space(action_mode)
+        self.observation_space = observation_space(self.observation_layout)
 
         # --- state ---
-        self._cache: OrderedDict[int, tuple[dict, dict]] = OrderedDict()
-        #: Resets served from the cache / that had to pre-grow a colony.
-        self.cache_hits = 0
-        self.cache_misses = 0
         #: Wall-clock seconds the simulator took in the last step (mix included).
         self.last_step_seconds = 0.0
-        self._sim: Simulator | None = None
-        self._sim_seed = -1
-        self._decision = 0
         self._mixes_left = 0
         self._last_y = 0.0
-        self._figure = None
-        self._image = None
 
     # ======================================================================
     # Gymnasium API
@@ -352,25 +273,21 @@ class ConjugationEnv(gym.Env):
         super().reset(seed=seed)
         if options:
             raise ValueError(f"options={options!r}: this env takes no reset options")
-        pool = self.initial_states if self.initial_states is not None else SEED_LIMIT
-        self._sim_seed = int(self.np_random.integers(pool))
-        self._sim, hit = self._initial_state(self._sim_seed)
-        self._decision = 0
+        hit = self.engine.reset(self.np_random)
         self._mixes_left = self.mix_budget
-        self._last_y = self._sim.Y
+        self._last_y = self.engine.sim.Y
         self.last_step_seconds = 0.0
         info = self._info()
         info["cache_hit"] = hit
-        if self.render_mode == "human":
-            self.render()
+        self._renderer.refresh(self.engine.sim)
         return self._observation(), info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         """Apply ``action`` at this decision, simulate ``decision_minutes``, observe."""
-        sim = self._sim
+        sim = self.engine.sim
         if sim is None:
             raise RuntimeError("step() before reset(): call reset() first")
-        if self._decision >= self.n_decisions:
+        if self.engine.over:
             raise RuntimeError(f"the episode is over ({self.n_decisions} decisions, "
                                f"{self.end_minutes:g} min): call reset()")
         want_mix, flow = self._parse_action(action)
@@ -388,60 +305,32 @@ class ConjugationEnv(gym.Env):
                 refused = True
         if flow is not None:
             sim.set_flow_strength(flow)
-        sim.run(self._targets[self._decision] - sim.iteration)
+        self.engine.advance()
         self.last_step_seconds = time.perf_counter() - t0
-        self._decision += 1
 
-        y = sim.Y
-        delta_y = y - self._last_y
-        self._last_y = y
-        step_minutes = sim.minutes - minutes_before
-        mix_penalty = self.mix_cost if mixed else 0.0
-        flow_penalty = 0.0
-        if self.controls_flow and self.flow_cost:
-            share = (sim.iteration - iteration_before) / self._episode_iterations
-            flow_penalty = self.flow_cost * (sim.flow_strength / self.max_flow) ** 2 * share
-        reward = float(delta_y - mix_penalty - flow_penalty)
+        reward, terms = self._reward(mixed, sim.iteration - iteration_before)
         terminated = sim.cells.n == 0
-        truncated = not terminated and self._decision >= self.n_decisions
-
+        truncated = not terminated and self.engine.over
         info = self._info()
         washed = info["washed_out"]["total"]
         info.update(mixed=mixed, mix_refused=refused, washed_out_step=washed - washed_before,
-                    step_minutes=float(step_minutes),
-                    reward_terms={"delta_Y": float(delta_y), "mix_cost": float(mix_penalty),
-                                  "flow_cost": float(flow_penalty)})
+                    step_minutes=float(sim.minutes - minutes_before), reward_terms=terms)
         if mixed and sim.last_mix is not None:
             info["mix_report"] = {k: float(v) for k, v in sim.last_mix.items()}
         if self.timing_info:
             info["sim_seconds"] = self.last_step_seconds
             info["stage_seconds"] = {s: sim.timings[s] - stages_before.get(s, 0.0)
                                      for s in sim.active_stages}
-        if self.render_mode == "human":
-            self.render()
+        self._renderer.refresh(sim)
         return self._observation(), reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         """The current frame (``rgb_array``), or show it in a window (``human``)."""
-        if self.render_mode is None:
-            logger.warn("render() called without a render_mode; pass render_mode='rgb_array' "
-                        "or 'human' when making the env")
-            return None
-        if self._sim is None:
-            raise RuntimeError("render() before reset(): call reset() first")
-        frame = self._frame()
-        if self.render_mode == "rgb_array":
-            return frame
-        self._show(frame)
-        return None
+        return self._renderer.render(self.engine.sim)
 
     def close(self) -> None:
         """Close the ``human`` window, if any (safe to call twice)."""
-        if self._figure is not None:
-            import matplotlib.pyplot as plt
-
-            plt.close(self._figure)
-            self._figure = self._image = None
+        self._renderer.close()
 
     # ======================================================================
     # Read-outs
@@ -449,149 +338,68 @@ class ConjugationEnv(gym.Env):
     @property
     def sim(self) -> Simulator | None:
         """The live simulator of the current episode (None before the first reset)."""
-        return self._sim
+        return self.engine.sim
 
     @property
     def mixes_left(self) -> int:
         """Mixes left in this episode's budget."""
         return self._mixes_left
 
+    @property
+    def cache_hits(self) -> int:
+        """Resets served from the reset cache."""
+        return self.engine.cache_hits
+
+    @property
+    def cache_misses(self) -> int:
+        """Resets that had to pre-grow a colony."""
+        return self.engine.cache_misses
+
     def cache_info(self) -> dict[str, int]:
         """Reset cache statistics: hits, misses, entries, capacity."""
-        return {"hits": self.cache_hits, "misses": self.cache_misses,
-                "entries": len(self._cache), "capacity": self.cache_size}
+        return self.engine.cache_info()
 
     # ======================================================================
     # Internals
     # ======================================================================
-    def _initial_state(self, sim_seed: int) -> tuple[Simulator, bool]:
-        """The episode's simulator, restored from the (cached) pre-grown snapshot."""
-        entry = self._cache.get(sim_seed)
-        hit = entry is not None
-        if hit:
-            self._cache.move_to_end(sim_seed)
-            self.cache_hits += 1
-        else:
-            self.cache_misses += 1
-            sim = Simulator(self.scene, self.params, seed=sim_seed)
-            sim.run(self._start_iteration)
-            entry = sim.to_state()
-            if self.cache_size:
-                self._cache[sim_seed] = entry
-                while len(self._cache) > self.cache_size:
-                    self._cache.popitem(last=False)
-        meta, arrays = entry
-        # fresh copies: the restored simulator must never write into the cached arrays
-        return Simulator.from_state(meta, {k: v.copy() for k, v in arrays.items()}), hit
-
     def _parse_action(self, action: Any) -> tuple[bool, float | None]:
         """``(mix now?, flow or None)`` from an action, or ValueError naming both."""
+        note = f"action_mode={self.action_mode!r}"
         if self.action_mode == "mix":
-            return self._discrete(action) == 1, None
-        a = self._box(action)
+            return discrete_action(action, self.action_space, note=note,
+                                   meaning="0 (wait) or 1 (mix)") == 1, None
+        a = box_action(action, self.action_space, note=note)
         flow = float((a[0] + 1.0) * 0.5 * self.max_flow)
         mix = self.action_mode == "flow+mix" and bool(a[1] > MIX_THRESHOLD)
         return mix, flow
 
-    def _bad_action(self, action: Any, why: str) -> ValueError:
-        return ValueError(f"action={action!r} is not in the action space {self.action_space} "
-                          f"(action_mode={self.action_mode!r}): {why}")
-
-    def _discrete(self, action: Any) -> int:
-        value = action
-        if isinstance(action, np.ndarray):
-            if action.size != 1 or action.ndim > 1:
-                raise self._bad_action(action, "expected one integer, 0 or 1")
-            value = action.reshape(()).item()
-        if isinstance(value, (bool, np.bool_)):
-            raise self._bad_action(action, "expected an integer 0 or 1, not a bool")
-        if isinstance(value, (float, np.floating)) and math.isnan(value):
-            raise self._bad_action(action, "NaN is not an action")
-        if not isinstance(value, (int, np.integer)):
-            raise self._bad_action(action, f"expected an integer 0 or 1, got "
-                                           f"{type(value).__name__}")
-        if not 0 <= value < self.action_space.n:
-            raise self._bad_action(action, "expected 0 (wait) or 1 (mix)")
-        return int(value)
-
-    def _box(self, action: Any) -> np.ndarray:
-        shape = self.action_space.shape
-        try:
-            raw = np.asarray(action)
-            if raw.dtype.kind not in "iuf":
-                raise TypeError(raw.dtype)
-            a = raw.astype(np.float64)
-        except (TypeError, ValueError):
-            raise self._bad_action(action, f"expected {shape[0]} real number(s)") from None
-        if a.shape != shape:
-            if a.size == shape[0] and a.ndim <= 1:
-                a = a.reshape(shape)
-            else:
-                raise self._bad_action(action, f"expected shape {shape}, got {a.shape}")
-        if np.isnan(a).any():
-            raise self._bad_action(action, "NaN is not an action")
-        if (a < -1.0).any() or (a > 1.0).any():
-            raise self._bad_action(action, "each component must lie in [-1, 1]")
-        return a
+    def _reward(self, mixed: bool, iterations: int) -> tuple[float, dict[str, float]]:
+        """The step's reward and its terms, after ``iterations`` simulated iterations."""
+        sim = self.engine.sim
+        y = sim.Y
+        delta_y = y - self._last_y
+        self._last_y = y
+        mix_penalty = self.mix_cost if mixed else 0.0
+        flow_penalty = 0.0
+        if self.controls_flow and self.flow_cost:
+            share = iterations / self.engine.grid.episode_iterations
+            flow_penalty = self.flow_cost * (sim.flow_strength / self.max_flow) ** 2 * share
+        terms = {"delta_Y": float(delta_y), "mix_cost": float(mix_penalty),
+                 "flow_cost": float(flow_penalty)}
+        return float(delta_y - mix_penalty - flow_penalty), terms
 
     def _observation(self) -> Any:
-        sim = self._sim
-        grid = occupancy_grid(sim, self.grid_shape)
-        progress = (sim.iteration - self._start_iteration) / self._episode_iterations
+        sim = self.engine.sim
         scalars = scalar_vector(
-            sim, progress=progress,
+            sim, progress=self.engine.progress,
             mixes_left=self._mixes_left, mix_budget=self.mix_budget,
-            flow=sim.flow_strength, max_flow=self.max_flow, cell_capacity=self._capacity)
-        if self.flat_obs:
-            return np.concatenate([grid.ravel(), scalars])
-        return {"grid": grid, "scalars": scalars}
+            flow=sim.flow_strength, max_flow=self.max_flow, cell_capacity=self.engine.capacity)
+        return self.observation_layout.join(role_grid(sim, self.grid_shape), scalars)
 
     def _info(self) -> dict[str, Any]:
-        sim = self._sim
+        sim = self.engine.sim
         return {"Y": float(sim.Y), "counts": sim.counts(), "washed_out": washed_out_by_role(sim),
                 "mixes_used": self.mix_budget - self._mixes_left, "mixes_left": self._mixes_left,
                 "minutes": float(sim.minutes), "iteration": int(sim.iteration),
-                "decision": self._decision, "flow_strength": float(sim.flow_strength),
-                "sim_seed": self._sim_seed}
-
-    # --- rendering ---------------------------------------------------------------
-    def _frame(self) -> np.ndarray:
-        from ..sim.render import render_rgb
-
-        sim = self._sim
-        aspect = float(self.scene.height) / float(self.scene.width)
-        height = max(16, 2 * round(self.render_width * aspect / 2))
-        return render_rgb(sim, self.render_width, height, label=True,
-                          flow_arrows=sim.flow_field is not None)
-
-    def _show(self, frame: np.ndarray) -> None:
-        import matplotlib
-        import matplotlib.pyplot as plt
-
-        if self._figure is None or not plt.fignum_exists(self._figure.number):
-            h, w = frame.shape[:2]
-            self._figure = plt.figure(figsize=(w / 100, h / 100), dpi=100)
-            ax = self._figure.add_axes((0.0, 0.0, 1.0, 1.0))
-            ax.set_axis_off()
-            self._image = ax.imshow(frame)
-        else:
-            self._image.set_data(frame)
-        self._figure.canvas.draw_idle()
-        if matplotlib.get_backend().lower() not in _NON_INTERACTIVE:
-            plt.pause(1.0 / self.metadata["render_fps"])
-
-    # --- pickling ------------------------------------------------------------------
-    def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        state["_figure"] = state["_image"] = None
-        sim = state.pop("_sim")
-        state["_sim_state"] = None if sim is None else sim.to_state()
-        return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        sim_state = state.pop("_sim_state")
-        self.__dict__.update(state)
-        self._sim = None
-        if sim_state is not None:
-            meta, arrays = sim_state
-            self._sim = Simulator.from_state(meta, {k: v.copy() for k, v in arrays.items()})
+                "decision": self.engine.decision, "flow_strength": float(sim.flow_strength),
+                "sim_seed": self.engine.sim_seed}

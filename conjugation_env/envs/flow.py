@@ -50,7 +50,8 @@ from os import PathLike
 from typing import Any
 
 from ..sim.scene import Scene
-from .conjugation import ConjugationEnv, decision_count
+from .conjugation import ConjugationEnv
+from .engine import decision_count
 
 __all__ = ["FlowEnv", "SCENE", "DECISION_MINUTES", "START_MINUTES", "END_MINUTES", "MAX_FLOW",
            "MAX_EPISODE_STEPS"]

@@ -48,7 +48,8 @@ from os import PathLike
 from typing import Any
 
 from ..sim.scene import Scene
-from .conjugation import ConjugationEnv, decision_count
+from .conjugation import ConjugationEnv
+from .engine import decision_count
 
 __all__ = ["MixingEnv", "SCENE", "DECISION_MINUTES", "START_MINUTES", "END_MINUTES",
            "MIX_BUDGET", "MAX_EPISODE_STEPS"]

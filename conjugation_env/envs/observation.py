@@ -1,13 +1,15 @@
-"""Observations of a simulator: an occupancy grid by role and a vector of scalars.
+"""Observations of a simulator: an occupancy grid, a vector of scalars, and their layout.
 
 Everything here is plain numpy (no RL library) and bulk: no Python loop over cells.
 
-Grid, shape ``(3, H, W)``, float32 in [0, 1]
-    Channel 0 donors, 1 recipients, 2 transconjugants.  The domain ``[0, width]
-    x [0, height]`` (lattice units) is cut into ``H x W`` bins; row 0 is the
+Grid, shape ``(C, H, W)``, float32 in [0, 1]
+    :func:`occupancy_grid` spreads rods over the ``H x W`` bins of the domain
+    ``[0, width] x [0, height]`` (lattice units), one channel per value of a
+    per-cell channel index; :func:`role_grid` is the envs' grid of a colony by
+    role: channel 0 donors, 1 recipients, 2 transconjugants.  Row 0 is the
     *top* of the domain (``y`` near ``height``) and column 0 its left edge, so
     ``grid.transpose(1, 2, 0)`` looks like the rendered frame.  A bin's value is
-    the fraction of its area covered by cells of that role: each rod is
+    the fraction of its area covered by cells of that channel: each rod is
     represented by :data:`SAMPLES_PER_CELL` points evenly spaced along its axis
     (between its two cap centres), each carrying an equal share of the rod's
     area, and the shares are summed per bin (one ``np.bincount`` for all
@@ -31,14 +33,22 @@ Scalars, shape ``(8,)``, float32 in [0, 1] (see :data:`SCALAR_NAMES`)
 
 Flat variant: ``concatenate([grid.ravel(), scalars])``, shape ``(3*H*W + 8,)``,
 float32 in [0, 1] (grid first, C-order: channel, row, column; then the scalars).
+
+:class:`ObservationLayout` names these parts for an env (its
+``observation_layout``): build an observation with :meth:`~ObservationLayout.join`,
+take one apart with :meth:`~ObservationLayout.split` (``parts["grid"]``,
+``parts["washed_out"]``), never by index.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..checks import integer
 from ..sim.cells import WASHED_OUT
 from ..sim.params import rod_area
 
@@ -47,8 +57,9 @@ if TYPE_CHECKING:
     from ..sim.scene import Scene
     from ..sim.simulator import Simulator
 
-__all__ = ["CHANNELS", "SCALAR_NAMES", "SAMPLES_PER_CELL", "occupancy_grid", "capacity",
-           "scalar_vector", "washed_out_by_role"]
+__all__ = ["CHANNELS", "SCALAR_NAMES", "SAMPLES_PER_CELL", "GRID_SHAPE", "MAX_FLOW",
+           "ObservationLayout", "occupancy_grid", "role_grid", "rod_lengths", "check_grid_shape",
+           "capacity", "scalar_vector", "washed_out_by_role"]
 
 #: Grid channels, by role index.
 CHANNELS = ("donor", "recipient", "transconjugant")
@@ -57,37 +68,140 @@ SCALAR_NAMES = ("progress", "donors", "recipients", "transconjugants", "Y", "mix
                 "flow", "washed_out")
 #: Points per rod used to spread its area over the grid bins.
 SAMPLES_PER_CELL = 5
+#: Default grid (rows, columns): the smallest that SB3's NatureCNN accepts.
+GRID_SHAPE = (36, 36)
+#: Bins per grid side accepted by :func:`check_grid_shape`.
+GRID_MIN, GRID_MAX = 4, 512
+#: Default flow at which the ``flow`` scalar reads 1 (lattice units per minute; the
+#: traps:strong condition): ConjugationEnv's default ``max_flow``, and strains_v0's scale.
+MAX_FLOW = 150.0
 
 
-def occupancy_grid(sim: Simulator, shape: tuple[int, int]) -> np.ndarray:
-    """Area fraction covered by each role in each bin, ``(3, H, W)`` float32 in [0, 1].
+@dataclass(frozen=True)
+class ObservationLayout:
+    """The parts of an env's observation: a grid of named channels, then named scalars.
 
-    ``shape`` is ``(H, W)`` in bins (see the module docstring for the layout).
+    ``grid_shape`` is ``(rows, columns)`` in bins; ``flat`` observations are one
+    vector (the grid raveled in C-order, then the scalars), the others a dict
+    ``{"grid": (C, H, W), "scalars": (S,)}``.  Every conjugation_env env has
+    one as ``observation_layout`` (:meth:`of` finds it through wrappers).
+    """
+
+    grid_shape: tuple[int, int]
+    channels: tuple[str, ...] = CHANNELS
+    scalars: tuple[str, ...] = SCALAR_NAMES
+    flat: bool = False
+
+    def __post_init__(self) -> None:
+        clash = {"grid", "scalars"} & set(self.scalars)
+        if clash or len(set(self.scalars)) != len(self.scalars):
+            raise ValueError(f"scalars={self.scalars!r}: expected distinct names other than "
+                             "'grid' and 'scalars'")
+
+    @classmethod
+    def of(cls, env: Any) -> ObservationLayout:
+        """The layout of a conjugation_env env (Gymnasium or PettingZoo, wrapped or not)."""
+        return getattr(env, "unwrapped", env).observation_layout
+
+    @property
+    def grid_size(self) -> int:
+        """Entries of the grid: channels x rows x columns."""
+        rows, cols = self.grid_shape
+        return len(self.channels) * rows * cols
+
+    @property
+    def size(self) -> int:
+        """Entries of a flat observation: the grid's, then one per scalar."""
+        return self.grid_size + len(self.scalars)
+
+    def join(self, grid: np.ndarray, scalars: np.ndarray) -> Any:
+        """The observation of a ``(C, H, W)`` grid and an ``(S,)`` scalar vector."""
+        if self.flat:
+            return np.concatenate([grid.ravel(), scalars])
+        return {"grid": grid, "scalars": scalars}
+
+    def split(self, observation: Any) -> dict[str, Any]:
+        """An observation (dict or flat) by name: ``"grid"`` ``(C, H, W)``, ``"scalars"``
+        ``(S,)``, and every scalar as a float under its own name."""
+        if isinstance(observation, Mapping):
+            grid = np.asarray(observation["grid"])
+            scalars = np.asarray(observation["scalars"])
+        else:
+            flat = np.asarray(observation)
+            if flat.shape != (self.size,):
+                raise ValueError(f"observation of shape {flat.shape}: expected a flat "
+                                 f"observation of shape ({self.size},) for {self}")
+            grid = flat[:self.grid_size].reshape(len(self.channels), *self.grid_shape)
+            scalars = flat[self.grid_size:]
+        parts: dict[str, Any] = {"grid": grid, "scalars": scalars}
+        parts.update({name: float(v) for name, v in zip(self.scalars, scalars, strict=True)})
+        return parts
+
+
+def check_grid_shape(value: Any) -> tuple[int, int]:
+    """``value`` (one integer, or a pair rows, columns) as a grid shape, each side in
+    [``GRID_MIN``, ``GRID_MAX``] bins, else ValueError naming ``grid_shape``."""
+    msg = (f"grid_shape={value!r}: expected an integer or a pair (rows, columns) of integers "
+           f"in [{GRID_MIN}, {GRID_MAX}]")
+    if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
+        value = (value, value)
+    if not isinstance(value, (tuple, list)) or len(value) != 2:
+        raise ValueError(msg)
+    try:
+        rows, cols = (integer("grid_shape", v, lo=GRID_MIN, hi=GRID_MAX) for v in value)
+    except ValueError:
+        raise ValueError(msg) from None
+    return rows, cols
+
+
+def occupancy_grid(centres: np.ndarray, angles: np.ndarray, lengths: np.ndarray,
+                   channel: np.ndarray, *, cell_width: float, domain: tuple[float, float],
+                   shape: tuple[int, int], channels: int = len(CHANNELS)) -> np.ndarray:
+    """Area fraction covered by each channel's rods in each bin, ``(channels, H, W)``
+    float32 in [0, 1] (layout in the module docstring).
+
+    ``centres`` ``(n, 2)`` and ``lengths`` ``(n,)`` (tip to tip) in lattice units,
+    ``angles`` ``(n,)`` in radians, ``channel`` ``(n,)`` integers in
+    ``[0, channels)``; ``cell_width`` is the model's ``width`` (the rod radius,
+    lattice units); ``domain`` is ``(width, height)`` in lattice units and
+    ``shape`` ``(H, W)`` in bins.
     """
     rows, cols = shape
-    out = np.zeros(len(CHANNELS) * rows * cols, dtype=np.float64)
-    cells, p = sim.cells, sim.params
-    n = cells.n
+    out = np.zeros(channels * rows * cols, dtype=np.float64)
+    n = len(channel)
     if n:
-        xy = sim.world.positions()
-        ang = sim.world.angles()
-        lengths = p.length + cells.elongation.astype(np.float64)
-        half_core = np.maximum(0.5 * lengths - p.width, 0.0)
+        ch = np.asarray(channel).astype(np.int64)
+        if ch.min() < 0 or ch.max() >= channels:
+            raise ValueError(f"channel values {ch.min()}..{ch.max()}: expected integers in "
+                             f"[0, {channels - 1}]")
+        half_core = np.maximum(0.5 * lengths - cell_width, 0.0)
         t = np.linspace(-1.0, 1.0, SAMPLES_PER_CELL)
         reach = half_core[:, None] * t[None, :]                      # (n, k)
-        px = (xy[:, 0:1] + reach * np.cos(ang)[:, None]).ravel()
-        py = (xy[:, 1:2] + reach * np.sin(ang)[:, None]).ravel()
-        width, height = float(sim.scene.width), float(sim.scene.height)
+        px = (centres[:, 0:1] + reach * np.cos(angles)[:, None]).ravel()
+        py = (centres[:, 1:2] + reach * np.sin(angles)[:, None]).ravel()
+        width, height = float(domain[0]), float(domain[1])
         col = np.floor(px * (cols / width)).astype(np.int64)
         row = rows - 1 - np.floor(py * (rows / height)).astype(np.int64)
         inside = (col >= 0) & (col < cols) & (row >= 0) & (row < rows)
-        role = np.repeat(cells.role.astype(np.int64), SAMPLES_PER_CELL)
-        share = np.repeat(rod_area(p.width, lengths) / SAMPLES_PER_CELL, SAMPLES_PER_CELL)
-        index = (role * rows + row) * cols + col
+        which = np.repeat(ch, SAMPLES_PER_CELL)
+        share = np.repeat(rod_area(cell_width, lengths) / SAMPLES_PER_CELL, SAMPLES_PER_CELL)
+        index = (which * rows + row) * cols + col
         out += np.bincount(index[inside], weights=share[inside], minlength=out.size)
         out /= (width / cols) * (height / rows)
     np.clip(out, 0.0, 1.0, out=out)
-    return out.reshape(len(CHANNELS), rows, cols).astype(np.float32)
+    return out.reshape(channels, rows, cols).astype(np.float32)
+
+
+def rod_lengths(sim: Simulator) -> np.ndarray:
+    """Tip-to-tip length of every living cell of ``sim`` (lattice units), float64."""
+    return sim.params.length + sim.cells.elongation.astype(np.float64)
+
+
+def role_grid(sim: Simulator, shape: tuple[int, int]) -> np.ndarray:
+    """The colony of ``sim`` by role, ``(3, H, W)`` float32 in [0, 1] (:data:`CHANNELS`)."""
+    return occupancy_grid(sim.world.positions(), sim.world.angles(), rod_lengths(sim),
+                          sim.cells.role, cell_width=sim.params.width,
+                          domain=(sim.scene.width, sim.scene.height), shape=shape)
 
 
 def capacity(scene: Scene, params: Parameters) -> float:

@@ -10,7 +10,8 @@ from __future__ import annotations
 import gymnasium
 
 from . import flow, mixing
-from .conjugation import DECISION_MINUTES, START_MINUTES, decision_count
+from .conjugation import DECISION_MINUTES, START_MINUTES
+from .engine import decision_count
 
 __all__ = ["ENV_IDS", "register_envs"]
 

@@ -5,7 +5,7 @@ effort and growth, at a growth cost (the plasmid burden).
 A scene's colony (default ``traps``: two side traps on a main channel with
 flow, each holding a donor strain and two recipient strains, so 6 strains;
 ``plain`` has 2, ``mixing`` 2) is simulated by
-:class:`conjugation_env.sim.Simulator` (the DiSCUS model, see MODEL.md).  It
+:class:`conjugation_env.sim.Simulator` (the DiSCUS model, see ``docs/model.md``).  It
 first grows with every strain at the model's rates (effort 1, growth 1) to
 ``start_minutes`` (default 100); then, every ``decision_minutes`` (default 20)
 simulated minutes until ``end_minutes`` (default: the scene's ``minutes``;
@@ -72,7 +72,9 @@ All float32 in [0, 1]:
   needed by SuperSuit's ``black_death`` (Box observations only).
 
 ``grid_shape`` default 36 x 36; :meth:`StrainsParallelEnv.state` is the shared
-part alone (flat: 3*H*W grid then the 8 shared scalars).
+part alone (flat: 3*H*W grid then the 8 shared scalars).  ``env.observation_layout``
+(an :class:`~conjugation_env.envs.observation.ObservationLayout`) names the parts
+of an agent's observation, either form: ``layout.split(obs)["own_plasmid"]``.
 
 ## Rewards (``reward_mode``)
 * ``"cooperative"`` (default): every agent gets ``Y(now) - Y(previous decision)``,
@@ -106,36 +108,27 @@ terminated at the first step.  When every cell is gone all agents terminate.
 
 SuperSuit's vector envs need a fixed agent set: wrap with ``black_death``
 (dead agents then get zero observations and rewards until the episode ends),
-which takes Box observations (``flat_obs=True``).  Use :func:`black_death`
-here: SuperSuit 3.11's ``black_death_v3`` ANDs terminated with truncated, so a
-time-limit end never reaches the vector env (the episode never resets); the
-helper adds the missing end (fixed upstream in SuperSuit PR #265).
+which takes Box observations (``flat_obs=True``).  Use
+:func:`conjugation_env.strains_v0.black_death`: SuperSuit 3.11's
+``black_death_v3`` ANDs terminated with truncated, so a time-limit end never
+reaches the vector env (the episode never resets); the helper adds the missing
+end (fixed upstream in SuperSuit PR #265).
 
 ## Parameter sharing (SuperSuit + Stable-Baselines3)
-::
-
-    import supersuit as ss
-    from stable_baselines3 import PPO
-    from conjugation_env import strains_v0
-
-    env = strains_v0.parallel_env(flat_obs=True, reward_mode="competitive")
-    env = strains_v0.black_death(env)                 # or ss.black_death_v3 once fixed
-    vec = ss.pettingzoo_env_to_vec_env_v1(env)        # one env slot per agent
-    vec = ss.concat_vec_envs_v1(vec, 4, num_cpus=0, base_class="stable_baselines3")
-    model = PPO("MlpPolicy", vec).learn(100_000)      # one policy for every strain
-
-Do not pass ``seed=`` to PPO: it calls the vector env's ``seed()``, which
-SuperSuit's lacks; seed with ``stable_baselines3.common.utils.set_random_seed``
-and one ``env.reset(seed=...)`` before wrapping (later resets continue that
-generator).
+One policy for every strain: the recipe is in :mod:`conjugation_env.strains_v0`,
+which holds this env's constructors (``parallel_env``, ``env``, ``raw_env``) and
+``black_death``.
 
 ## Starting state, seeding and the reset cache
-As :class:`~conjugation_env.envs.conjugation.ConjugationEnv`, which this env
-holds as its core (``action_mode="mix"``, no mix budget) and never steps:
-``reset(seed=s)`` draws the simulator seed from the core's generator (from
-``range(initial_states)`` if set), and the episode starts from the core's
-cached pre-grown snapshot of that seed, so equal seeds give equal
-trajectories.  ``reset`` accepts ``options`` (PettingZoo's API) and ignores them.
+As :class:`~conjugation_env.envs.conjugation.ConjugationEnv`: both wrap the
+same episode engine (:class:`~conjugation_env.envs.engine.EpisodeEngine`, this
+env's :attr:`~StrainsParallelEnv.engine`).  ``reset(seed=s)`` seeds the env's
+generator ``np_random`` as Gymnasium does (``seed=None`` continues it, or starts
+one from fresh entropy), which draws the simulator seed (from
+``range(initial_states)`` if set, else from [0, 2**31 - 1)); the episode starts
+from the cached pre-grown state of that seed, so equal seeds give equal
+trajectories (``cache_info()`` counts hits and misses).  ``reset`` accepts
+``options`` (PettingZoo's API) and ignores them.
 
 ## Info (per agent)
 ``strain`` (name), ``donor_strain``, ``cells``, ``plasmid_cells``, ``effort``,
@@ -145,30 +138,42 @@ trajectories.  ``reset`` accepts ``options`` (PettingZoo's API) and ignores them
 
 ## Rendering
 ``"rgb_array"``: ``(H, W, 3)`` uint8 frames and ``"human"``: a matplotlib
-window, both the core's (:func:`conjugation_env.sim.render.render_rgb`, with
-time and counts, and flow arrows in flow scenes); ``metadata["render_fps"]`` 4.
+window, both ConjugationEnv's (:mod:`conjugation_env.envs.rendering`:
+:func:`conjugation_env.sim.render.render_rgb`, with time and counts, and flow
+arrows in flow scenes); ``metadata["render_fps"]`` 4.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from os import PathLike
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
-from pettingzoo.utils.conversions import parallel_to_aec_wrapper
-from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
+from ..checks import number
 from ..sim.cells import DIVIDED, RECIPIENT, WASHED_OUT
 from ..sim.scene import Scene
-from .conjugation import CACHE_SIZE, GRID_SHAPE, RENDER_FPS, RENDER_WIDTH, ConjugationEnv, _real
-from .observation import CHANNELS, SCALAR_NAMES, occupancy_grid, scalar_vector
+from ..sim.simulator import Simulator
+from .engine import CACHE_SIZE, EpisodeEngine, seeded_generator
+from .observation import (
+    CHANNELS,
+    GRID_SHAPE,
+    MAX_FLOW,
+    SCALAR_NAMES,
+    ObservationLayout,
+    check_grid_shape,
+    occupancy_grid,
+    rod_lengths,
+    role_grid,
+    scalar_vector,
+)
+from .rendering import RENDER_FPS, RENDER_MODES, RENDER_WIDTH, Renderer
+from .spaces import box_action, observation_space
 
-__all__ = ["StrainsParallelEnv", "REWARD_MODES", "AGENT_SCALAR_NAMES", "GRID_CHANNELS",
-           "parallel_env", "raw_env", "env", "black_death"]
+__all__ = ["StrainsParallelEnv", "REWARD_MODES", "AGENT_SCALAR_NAMES", "GRID_CHANNELS"]
 
 #: Accepted ``reward_mode`` values.
 REWARD_MODES = ("cooperative", "competitive")
@@ -183,30 +188,6 @@ AGENT_SCALAR_NAMES = ("own_cells", "own_plasmid", "donor_strain", "effort", "gro
                       "strain_index")
 #: Grid channels of an agent's observation.
 GRID_CHANNELS = (*CHANNELS, "own_strain")
-
-
-class _ActionCheck:
-    """One agent's action validation: :meth:`ConjugationEnv._box` (shape, type, NaN,
-    bounds), with errors that name the agent and its space."""
-
-    _box = ConjugationEnv._box
-
-    def __init__(self, agent: str, space: spaces.Box) -> None:
-        self.agent = agent
-        self.action_space = space
-
-    def _bad_action(self, action: Any, why: str) -> ValueError:
-        return ValueError(f"action={action!r} of agent {self.agent!r} is not in its action "
-                          f"space {self.action_space}: {why}")
-
-
-def _strain_view(sim: Any, rows: np.ndarray, channel: np.ndarray) -> SimpleNamespace:
-    """The cells ``rows`` of ``sim`` as :func:`occupancy_grid` reads a simulator, with
-    ``channel`` (0-2) standing in for their role: up to three strains per grid."""
-    xy, ang = sim.world.positions()[rows], sim.world.angles()[rows]
-    cells = SimpleNamespace(n=len(rows), role=channel, elongation=sim.cells.elongation[rows])
-    world = SimpleNamespace(positions=lambda: xy, angles=lambda: ang)
-    return SimpleNamespace(cells=cells, world=world, params=sim.params, scene=sim.scene)
 
 
 class StrainsParallelEnv(ParallelEnv):
@@ -233,14 +214,14 @@ class StrainsParallelEnv(ParallelEnv):
     parameters:
         Model parameter overrides (e.g. ``{"flow_strength": 150}``).
     cache_size, initial_states:
-        The core's reset cache (see :class:`ConjugationEnv`).
+        The reset cache (see :class:`~conjugation_env.envs.engine.EpisodeEngine`).
     render_mode:
         ``None``, ``"rgb_array"`` or ``"human"``.
     render_width:
         Frame width in pixels (even, in [16, 2000]).
     """
 
-    metadata = {"name": "strains_v0", "render_modes": ["rgb_array", "human"],
+    metadata = {"name": "strains_v0", "render_modes": list(RENDER_MODES),
                 "render_fps": RENDER_FPS, "is_parallelizable": True}
 
     def __init__(self, scene: str | PathLike | Scene = SCENE, *,
@@ -256,23 +237,23 @@ class StrainsParallelEnv(ParallelEnv):
             raise ValueError(f"reward_mode={reward_mode!r}: expected one of "
                              f"{', '.join(repr(m) for m in REWARD_MODES)}")
         self.reward_mode = reward_mode
-        self.max_effort = _real("max_effort", max_effort, lo=0.0, lo_open=True,
-                                what="conjugation effort at action +1")
-        self.burden = _real("burden", burden, lo=0.0, what="in [0, 1]")
-        if self.burden > 1.0:
-            raise ValueError(f"burden={burden!r}: expected a finite number in [0, 1]")
-        # the core validates the rest, and owns seeding, the reset cache and rendering
-        self._core = ConjugationEnv(
-            scene, "mix", decision_minutes=decision_minutes, start_minutes=start_minutes,
-            end_minutes=end_minutes, mix_budget=0, grid_shape=grid_shape, flat_obs=False,
-            parameters=parameters, cache_size=cache_size, initial_states=initial_states,
-            render_mode=render_mode, render_width=render_width)
-        core = self._core
-        self.scene, self.params = core.scene, core.params
-        self.decision_minutes, self.start_minutes = core.decision_minutes, core.start_minutes
-        self.end_minutes, self.n_decisions = core.end_minutes, core.n_decisions
-        self.grid_shape, self.flat_obs = core.grid_shape, bool(flat_obs)
+        self.max_effort = number("max_effort", max_effort, lo=0.0, lo_open=True,
+                                 unit="conjugation effort at action +1")
+        self.burden = number("burden", burden, lo=0.0, hi=1.0,
+                             unit="growth cost of full effort to a carrier")
+        #: The episode engine: time grid, pre-growth, reset cache, live simulator.
+        self.engine = EpisodeEngine(
+            scene, parameters, decision_minutes=decision_minutes, start_minutes=start_minutes,
+            end_minutes=end_minutes, cache_size=cache_size, initial_states=initial_states)
+        engine = self.engine
+        self.scene, self.params = engine.scene, engine.params
+        self.decision_minutes, self.start_minutes = engine.decision_minutes, engine.start_minutes
+        self.end_minutes, self.n_decisions = engine.end_minutes, engine.n_decisions
+        self.grid_shape, self.flat_obs = check_grid_shape(grid_shape), bool(flat_obs)
+        self._renderer = Renderer(render_mode, render_width, RENDER_FPS)
         self.render_mode = render_mode
+        #: The generator that draws simulator seeds (None before the first reset).
+        self.np_random: np.random.Generator | None = None
 
         strains = self.scene.strains
         self.n_strains = len(strains)
@@ -285,26 +266,16 @@ class StrainsParallelEnv(ParallelEnv):
         self.agents: list[str] = []
         self._index = {a: k for k, a in enumerate(self.possible_agents)}
 
-        rows, cols = self.grid_shape
-        n_scalars = len(SCALAR_NAMES) + len(AGENT_SCALAR_NAMES)
-        self._action_spaces: dict[str, spaces.Box] = {}
-        self._observation_spaces: dict[str, spaces.Space] = {}
-        self._checks: dict[str, _ActionCheck] = {}
-        for a in self.possible_agents:
-            self._action_spaces[a] = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
-            self._checks[a] = _ActionCheck(a, self._action_spaces[a])
-            if self.flat_obs:
-                self._observation_spaces[a] = spaces.Box(
-                    0.0, 1.0, (len(GRID_CHANNELS) * rows * cols + n_scalars,), dtype=np.float32)
-            else:
-                self._observation_spaces[a] = spaces.Dict({
-                    "grid": spaces.Box(0.0, 1.0, (len(GRID_CHANNELS), rows, cols),
-                                       dtype=np.float32),
-                    "scalars": spaces.Box(0.0, 1.0, (n_scalars,), dtype=np.float32)})
-        self.state_space = spaces.Box(0.0, 1.0, (len(CHANNELS) * rows * cols
-                                                 + len(SCALAR_NAMES),), dtype=np.float32)
+        #: The named parts of an agent's observation (:meth:`ObservationLayout.split`).
+        self.observation_layout = ObservationLayout(
+            self.grid_shape, GRID_CHANNELS, SCALAR_NAMES + AGENT_SCALAR_NAMES, self.flat_obs)
+        self._state_layout = ObservationLayout(self.grid_shape, flat=True)
+        self.state_space = observation_space(self._state_layout)
+        self._action_spaces = {a: spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+                               for a in self.possible_agents}
+        self._observation_spaces = {a: observation_space(self.observation_layout)
+                                    for a in self.possible_agents}
 
-        self._decision = 0
         self._last_y = 0.0
         self._effort = np.ones(self.n_strains)
         self._growth = np.ones(self.n_strains)
@@ -327,10 +298,11 @@ class StrainsParallelEnv(ParallelEnv):
 
         ``options`` is accepted (PettingZoo's API) and ignored.
         """
-        _, core_info = self._core.reset(seed=seed)  # renders in "human" mode
+        self.np_random = seeded_generator(seed, self.np_random)
+        hit = self.engine.reset(self.np_random)
+        sim = self.engine.sim
+        self._renderer.refresh(sim)
         self.agents = self.possible_agents[:]
-        self._decision = 0
-        sim = self._core.sim
         self._last_y = sim.Y
         self._effort = sim.strain_conjugation.astype(np.float64).copy()
         self._growth = sim.strain_growth.astype(np.float64).copy()
@@ -339,7 +311,7 @@ class StrainsParallelEnv(ParallelEnv):
         zero = np.zeros(self.n_strains, dtype=np.int64)
         infos = self._infos(self.agents, zero, zero, zero)
         for info in infos.values():
-            info["cache_hit"] = bool(core_info["cache_hit"])
+            info["cache_hit"] = hit
         return observations, infos
 
     def step(self, actions: Mapping[str, Any]):
@@ -348,8 +320,77 @@ class StrainsParallelEnv(ParallelEnv):
         Returns ``(observations, rewards, terminations, truncations, infos)``,
         dicts keyed by the agents alive at the start of the step.
         """
-        sim = self._core.sim
+        parsed = self._parse_actions(actions)  # every action checked before any is applied
+        sim = self.engine.sim
+        self._decide(sim, parsed)
+        it0 = sim.iteration
+        recipients0 = self._recipients(sim)
+        given0 = sim.conjugations_by_strain.copy()
+        self.engine.advance()
+        transfers = sim.conjugations_by_strain - given0
+        conversions, at_risk = self._conversions(sim, it0, recipients0)
+        y = sim.Y
+        delta_y = y - self._last_y
+        self._last_y = y
+
+        live = self.agents
+        alive = np.bincount(sim.cells.strain, minlength=self.n_strains) > 0
+        rewards, terminations, truncations = {}, {}, {}
+        for agent in live:
+            k = self._index[agent]
+            rewards[agent] = self._reward(k, delta_y, transfers, conversions, at_risk)
+            terminations[agent] = not bool(alive[k])
+            truncations[agent] = self.engine.over and not terminations[agent]
+        observations = self._observations(live)
+        infos = self._infos(live, transfers, conversions, at_risk)
+        self.agents = [a for a in live if not (terminations[a] or truncations[a])]
+        self._renderer.refresh(sim)
+        return observations, rewards, terminations, truncations, infos
+
+    def render(self) -> np.ndarray | None:
+        """The current frame (``rgb_array``), or show it in a window (``human``)."""
+        return self._renderer.render(self.engine.sim)
+
+    def close(self) -> None:
+        """Close the ``human`` window, if any (safe to call twice)."""
+        self._renderer.close()
+
+    def state(self) -> np.ndarray:
+        """The shared part of the observations, flat: the 3-channel grid then the 8
+        shared scalars (:attr:`state_space`)."""
+        sim = self.engine.sim
         if sim is None:
+            raise RuntimeError("state() before reset(): call reset() first")
+        return self._state_layout.join(*self._shared(sim))
+
+    # ======================================================================
+    # Read-outs
+    # ======================================================================
+    @property
+    def sim(self) -> Simulator | None:
+        """The live simulator of the current episode (None before the first reset)."""
+        return self.engine.sim
+
+    @property
+    def core(self) -> EpisodeEngine:
+        """The episode engine, as :attr:`engine` (``core.cache_info()``, as before)."""
+        return self.engine
+
+    @property
+    def decision(self) -> int:
+        """Decisions taken in this episode."""
+        return self.engine.decision
+
+    def cache_info(self) -> dict[str, int]:
+        """Reset cache statistics: hits, misses, entries, capacity."""
+        return self.engine.cache_info()
+
+    # ======================================================================
+    # Internals
+    # ======================================================================
+    def _parse_actions(self, actions: Any) -> dict[str, np.ndarray]:
+        """Every live agent's action, checked (float64 ``[a_e, a_g]``), or an error."""
+        if self.engine.sim is None:
             raise RuntimeError("step() before reset(): call reset() first")
         if not self.agents:
             raise RuntimeError(f"the episode is over ({self.n_decisions} decisions, "
@@ -364,9 +405,10 @@ class StrainsParallelEnv(ParallelEnv):
         if missing:
             raise ValueError(f"no action for live agents {missing}: every agent in "
                              f"env.agents needs one")
-        parsed = {a: self._checks[a]._box(actions[a]) for a in self.agents}  # all, first
+        return {a: box_action(actions[a], self._action_spaces[a], agent=a) for a in self.agents}
 
-        # --- the decision: effort, growth, burden ---
+    def _decide(self, sim: Simulator, parsed: dict[str, np.ndarray]) -> None:
+        """Set each acting strain's effort and growth chance (the burden formula)."""
         cells = sim.cells
         n_cells = np.bincount(cells.strain, minlength=self.n_strains)
         carriers = np.bincount(cells.strain[cells.plasmid], minlength=self.n_strains)
@@ -381,15 +423,10 @@ class StrainsParallelEnv(ParallelEnv):
             sim.set_strain_modulation(k, conjugation=effort, growth=chance)
             self._effort[k], self._growth[k], self._chance[k] = effort, growth, chance
 
-        # --- simulate ---
-        it0 = sim.iteration
-        recipients0 = self._recipients(sim)
-        given0 = sim.conjugations_by_strain.copy()
-        sim.run(self._core._targets[self._decision] - sim.iteration)
-        self._decision += 1
-
-        # --- accounting ---
-        transfers = sim.conjugations_by_strain - given0
+    def _conversions(self, sim: Simulator, it0: int, recipients0: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """``(conversions, at_risk)`` per strain since iteration ``it0``, from the ledger:
+        at risk = plasmid-free cells at ``it0`` plus those born to them since."""
         ledger = sim.ledger
         window = ledger.column("fate_iteration") >= it0
         fate = ledger.column("fate")[window]
@@ -399,102 +436,38 @@ class StrainsParallelEnv(ParallelEnv):
         gone = np.bincount(strain[(fate == WASHED_OUT) & was_recipient],
                            minlength=self.n_strains)
         at_risk = recipients0 + born
-        conversions = at_risk - gone - self._recipients(sim)
-        y = sim.Y
-        delta_y = y - self._last_y
-        self._last_y = y
+        return at_risk - gone - self._recipients(sim), at_risk
 
-        live = self.agents
-        alive = np.bincount(sim.cells.strain, minlength=self.n_strains) > 0
-        last = self._decision >= self.n_decisions
-        rewards, terminations, truncations = {}, {}, {}
-        for agent in live:
-            k = self._index[agent]
-            if self.reward_mode == "cooperative":
-                r = delta_y
-            elif self.donor_strain[k]:
-                r = transfers[k] / max(1, int(at_risk.sum()))
-            else:
-                r = -conversions[k] / max(1, int(at_risk[k]))
-            rewards[agent] = float(r)
-            terminations[agent] = not bool(alive[k])
-            truncations[agent] = last and not terminations[agent]
-        observations = self._observations(live)
-        infos = self._infos(live, transfers, conversions, at_risk)
-        self.agents = [a for a in live if not (terminations[a] or truncations[a])]
-        if self.render_mode == "human":
-            self._core.render()
-        return observations, rewards, terminations, truncations, infos
+    def _reward(self, k: int, delta_y: float, transfers: np.ndarray, conversions: np.ndarray,
+                at_risk: np.ndarray) -> float:
+        """Strain ``k``'s reward for the step (see the module docstring's Rewards)."""
+        if self.reward_mode == "cooperative":
+            return float(delta_y)
+        if self.donor_strain[k]:
+            return float(transfers[k] / max(1, int(at_risk.sum())))
+        return float(-conversions[k] / max(1, int(at_risk[k])))
 
-    def render(self) -> np.ndarray | None:
-        """The current frame (``rgb_array``), or show it in a window (``human``)."""
-        return self._core.render()
-
-    def close(self) -> None:
-        """Close the ``human`` window, if any (safe to call twice)."""
-        self._core.close()
-
-    def state(self) -> np.ndarray:
-        """The shared part of the observations, flat: the 3-channel grid then the 8
-        shared scalars (:attr:`state_space`)."""
-        sim = self._core.sim
-        if sim is None:
-            raise RuntimeError("state() before reset(): call reset() first")
-        grid, scalars = self._shared(sim)
-        return np.concatenate([grid.ravel(), scalars])
-
-    # ======================================================================
-    # Read-outs
-    # ======================================================================
-    @property
-    def sim(self):
-        """The live simulator of the current episode (None before the first reset)."""
-        return self._core.sim
-
-    @property
-    def core(self) -> ConjugationEnv:
-        """The core env (reset cache statistics: ``core.cache_info()``)."""
-        return self._core
-
-    @property
-    def decision(self) -> int:
-        """Decisions taken in this episode."""
-        return self._decision
-
-    # ======================================================================
-    # Internals
-    # ======================================================================
-    def _recipients(self, sim) -> np.ndarray:
+    def _recipients(self, sim: Simulator) -> np.ndarray:
         """Plasmid-free living cells per strain."""
         cells = sim.cells
         return np.bincount(cells.strain[cells.role == RECIPIENT], minlength=self.n_strains)
 
-    def _shared(self, sim) -> tuple[np.ndarray, np.ndarray]:
-        core = self._core
-        grid = occupancy_grid(sim, self.grid_shape)
-        progress = (sim.iteration - core._start_iteration) / core._episode_iterations
-        scalars = scalar_vector(sim, progress=progress, mixes_left=0, mix_budget=0,
-                                flow=sim.flow_strength, max_flow=core.max_flow,
-                                cell_capacity=core._capacity)
-        return grid, scalars
+    def _shared(self, sim: Simulator) -> tuple[np.ndarray, np.ndarray]:
+        """The shared grid (by role) and the 8 shared scalars."""
+        scalars = scalar_vector(sim, progress=self.engine.progress, mixes_left=0, mix_budget=0,
+                                flow=sim.flow_strength, max_flow=MAX_FLOW,
+                                cell_capacity=self.engine.capacity)
+        return role_grid(sim, self.grid_shape), scalars
 
-    def _strain_grids(self, sim) -> np.ndarray:
+    def _strain_grids(self, sim: Simulator) -> np.ndarray:
         """Occupancy of each strain's cells, ``(n_strains, H, W)`` float32 in [0, 1]."""
-        rows, cols = self.grid_shape
-        out = np.zeros((self.n_strains, rows, cols), dtype=np.float32)
-        strain = sim.cells.strain.astype(np.int64)
-        for first in range(0, self.n_strains, len(CHANNELS)):
-            picked = np.flatnonzero((strain >= first) & (strain < first + len(CHANNELS)))
-            if len(picked) == 0:
-                continue
-            view = _strain_view(sim, picked, (strain[picked] - first).astype(np.int8))
-            grids = occupancy_grid(view, self.grid_shape)
-            count = min(len(CHANNELS), self.n_strains - first)
-            out[first:first + count] = grids[:count]
-        return out
+        return occupancy_grid(sim.world.positions(), sim.world.angles(), rod_lengths(sim),
+                              sim.cells.strain, cell_width=sim.params.width,
+                              domain=(sim.scene.width, sim.scene.height), shape=self.grid_shape,
+                              channels=self.n_strains)
 
     def _observations(self, agents: list[str]) -> dict[str, Any]:
-        sim = self._core.sim
+        sim = self.engine.sim
         grid, shared = self._shared(sim)
         own = self._strain_grids(sim)
         cells = sim.cells
@@ -504,7 +477,7 @@ class StrainsParallelEnv(ParallelEnv):
         for agent in agents:
             k = self._index[agent]
             mine = np.array([
-                n_cells[k] / self._core._capacity,
+                n_cells[k] / self.engine.capacity,
                 carriers[k] / n_cells[k] if n_cells[k] else 0.0,
                 float(self.donor_strain[k]),
                 self._effort[k] / self.max_effort,
@@ -512,21 +485,18 @@ class StrainsParallelEnv(ParallelEnv):
                 k / max(1, self.n_strains - 1),
             ], dtype=np.float64)
             scalars = np.concatenate([shared, np.clip(mine, 0.0, 1.0).astype(np.float32)])
-            channels = np.concatenate([grid, own[k:k + 1]])
-            if self.flat_obs:
-                out[agent] = np.concatenate([channels.ravel(), scalars])
-            else:
-                out[agent] = {"grid": channels, "scalars": scalars}
+            out[agent] = self.observation_layout.join(np.concatenate([grid, own[k:k + 1]]),
+                                                      scalars)
         return out
 
     def _infos(self, agents: list[str], transfers: np.ndarray, conversions: np.ndarray,
                at_risk: np.ndarray) -> dict[str, dict[str, Any]]:
-        sim = self._core.sim
+        sim = self.engine.sim
         cells = sim.cells
         n_cells = np.bincount(cells.strain, minlength=self.n_strains)
         carriers = np.bincount(cells.strain[cells.plasmid], minlength=self.n_strains)
         common = {"Y": float(sim.Y), "minutes": float(sim.minutes),
-                  "decision": self._decision, "sim_seed": self._core._sim_seed}
+                  "decision": self.engine.decision, "sim_seed": self.engine.sim_seed}
         out = {}
         for agent in agents:
             k = self._index[agent]
@@ -537,56 +507,3 @@ class StrainsParallelEnv(ParallelEnv):
                 "growth_chance": float(self._chance[k]), "transfers": int(transfers[k]),
                 "conversions": int(conversions[k]), "at_risk": int(at_risk[k]), **common}
         return out
-
-
-# ==========================================================================
-# Constructors (PettingZoo's module convention)
-# ==========================================================================
-def parallel_env(**kwargs: Any) -> StrainsParallelEnv:
-    """The parallel env (keyword arguments of :class:`StrainsParallelEnv`)."""
-    return StrainsParallelEnv(**kwargs)
-
-
-def raw_env(**kwargs: Any) -> parallel_to_aec_wrapper:
-    """The AEC version of :func:`parallel_env`, unwrapped (agents act in turn)."""
-    return parallel_to_aec_wrapper(parallel_env(**kwargs))
-
-
-def env(**kwargs: Any) -> OrderEnforcingWrapper:
-    """The AEC version of :func:`parallel_env`, with PettingZoo's order enforcing."""
-    return OrderEnforcingWrapper(raw_env(**kwargs))
-
-
-try:  # SuperSuit is optional: only the black_death helper needs it
-    from supersuit.multiagent_wrappers import black_death as _supersuit_black_death
-except ImportError:  # pragma: no cover - exercised only without supersuit
-    _supersuit_black_death = None
-
-
-if _supersuit_black_death is not None:
-    class _BlackDeath(_supersuit_black_death.black_death_par):
-        """SuperSuit's black_death parallel wrapper, with the episode end it misses.
-
-        SuperSuit <= 3.11 ends the wrapped episode only when every agent is
-        terminated *and* truncated; a time-limit end (truncated only) or agents
-        that all died in different steps never reach the vector env.  Here the
-        episode ends when the wrapped env has no agent left.
-        """
-
-        def step(self, actions):
-            obs, rewards, terminations, truncations, infos = super().step(actions)
-            if self.agents and not self.env.agents:
-                done = dict.fromkeys(self.agents, True)
-                self.agents.clear()
-                return obs, rewards, done, dict(done), infos
-            return obs, rewards, terminations, truncations, infos
-
-
-def black_death(par_env: ParallelEnv) -> ParallelEnv:
-    """``supersuit.black_death_v3(par_env)`` with the episode end fixed (see
-    :class:`_BlackDeath`): dead agents get zero observations and rewards until
-    every agent is done.  Needs SuperSuit and Box observations (``flat_obs=True``).
-    """
-    if _supersuit_black_death is None:
-        raise ImportError("black_death needs SuperSuit: pip install supersuit")
-    return _BlackDeath(par_env)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conjugation_env.envs import ConjugationEnv, FlowEnv, MixingEnv
-from conjugation_env.envs.observation import SCALAR_NAMES, occupancy_grid
+from conjugation_env.envs.observation import SCALAR_NAMES, role_grid
 
 from .conftest import SHORT, make_short
 
@@ -131,7 +131,7 @@ def test_grid_rows_run_from_the_top_of_the_domain():
     xy[:, 1] = 480.0  # everyone near the top wall
     xy[:, 0] = 40.0   # and the left one
     sim.world.set_positions(xy)
-    grid = occupancy_grid(sim, (4, 4))
+    grid = role_grid(sim, (4, 4))
     assert grid[:, 0, 0].sum() > 0 and grid[:, 1:, :].sum() == 0 and grid[:, :, 1:].sum() == 0
 
 

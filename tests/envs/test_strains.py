@@ -164,7 +164,7 @@ def test_identical_seeds_identical_trajectories():
     assert data_equivalence(ta, tb)
     # the same env again (a reset-cache hit) and a new seed
     assert data_equivalence(_trajectory(a, 5, SHORT_STEPS), ta)
-    assert a.core.cache_info()["hits"] >= 1
+    assert a.cache_info()["hits"] >= 1 and a.core is a.engine
     other = _trajectory(a, 6, 1)
     assert other[0][1]["strain_0"]["sim_seed"] != ta[0][1]["strain_0"]["sim_seed"]
 

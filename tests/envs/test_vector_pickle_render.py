@@ -85,14 +85,15 @@ def test_render_without_a_mode_warns_and_returns_none():
 def test_human_mode_draws_into_a_figure_and_close_closes_it():
     import matplotlib.pyplot as plt
 
+    before = set(plt.get_fignums())
     env = MixingEnv(**SHORT, render_mode="human", render_width=64)
     env.reset(seed=0)
     env.step(0)
-    fig = env._figure
-    assert fig is not None and plt.fignum_exists(fig.number)
+    opened = set(plt.get_fignums()) - before
+    assert len(opened) == 1  # one window, refreshed at every reset and step
     env.close()
     env.close()
-    assert not plt.fignum_exists(fig.number)
+    assert set(plt.get_fignums()) == before
 
 
 def test_record_video_writes_a_file(tmp_path):
