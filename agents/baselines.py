@@ -1,11 +1,13 @@
 """Baseline policies: untouched, schedule, random, heuristic.
 
 All of them read the env's configuration once (action mode, ``max_flow``, the
-scene's nominal ``flow_strength``, grid shape) from ``env.unwrapped`` (a
-:class:`~conjugation_env.envs.ConjugationEnv`) and then act from the
-observation and info alone.  Actions are built by :meth:`Policy.encode` from a
-flow ``u`` (lattice units per minute) and a mix flag, so the same rule works in
-the ``"mix"``, ``"flow"`` and ``"flow+mix"`` action modes.
+scene's nominal ``flow_strength``, the observation layout) from ``env.unwrapped``
+(a :class:`~conjugation_env.envs.ConjugationEnv`) and then act from the
+observation and info alone, taking observations apart by name with the env's
+:class:`~conjugation_env.envs.observation.ObservationLayout`.  Actions are built
+by :meth:`Policy.encode` from a flow ``u`` (lattice units per minute) and a mix
+flag, so the same rule works in the ``"mix"``, ``"flow"`` and ``"flow+mix"``
+action modes.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+
+from conjugation_env.envs.observation import ObservationLayout
 
 __all__ = ["Policy", "UntouchedPolicy", "ConstantPolicy", "SchedulePolicy", "RandomPolicy",
            "HeuristicPolicy", "isolation_index", "episode_rng", "PAPER_MIX_MINUTES"]
@@ -41,9 +45,8 @@ class Policy:
         has_flow = "flow" in base.scene.effects
         self.nominal_flow: float = float(base.params.flow_strength) if has_flow else 0.0
         self.decision_minutes: float = float(base.decision_minutes)
-        self.grid_shape: tuple[int, int] = tuple(base.grid_shape)
-        self.flat_obs: bool = bool(base.flat_obs) if hasattr(base, "flat_obs") else (
-            not hasattr(env.observation_space, "spaces"))
+        #: The named parts of the env's observations (grid, scalars by name).
+        self.layout: ObservationLayout = ObservationLayout.of(env)
 
     def reset(self, seed: int | None = None) -> None:
         """Start of an episode (stateless policies ignore it)."""
@@ -67,10 +70,7 @@ class Policy:
 
     def grid(self, observation: Any) -> np.ndarray:
         """The (3, H, W) occupancy grid of an observation (Dict or flat)."""
-        if isinstance(observation, Mapping):
-            return np.asarray(observation["grid"])
-        rows, cols = self.grid_shape
-        return np.asarray(observation)[: 3 * rows * cols].reshape(3, rows, cols)
+        return self.layout.split(observation)["grid"]
 
 
 class UntouchedPolicy(Policy):
@@ -215,7 +215,7 @@ class HeuristicPolicy(Policy):
     (``info["mixes_left"]``).  Flow: nominal flow plus a rise towards ``max_flow``
     proportional to the same index (trap segregation) between ``flow_low`` and
     ``flow_high``, held down to nominal once more than ``max_washout`` of all cells
-    have been washed out (observation scalar 7).
+    have been washed out (the observation's ``washed_out`` scalar).
     """
 
     name = "heuristic"
@@ -229,13 +229,9 @@ class HeuristicPolicy(Policy):
         self.flow_low, self.flow_high = float(flow_low), float(flow_high)
         self.max_washout = float(max_washout)
 
-    def _washout(self, observation: Any) -> float:
-        scalars = (observation["scalars"] if isinstance(observation, Mapping)
-                   else np.asarray(observation)[-8:])
-        return float(scalars[7])
-
     def act(self, observation: Any, info: Mapping[str, Any]) -> Any:
-        iso = isolation_index(self.grid(observation))
+        parts = self.layout.split(observation)
+        iso = isolation_index(parts["grid"])
         mix = (self.controls_mix and iso >= self.mix_threshold
                and float(info.get("minutes", 0.0)) >= self.min_minutes
                and int(info.get("mixes_left", 1)) > 0)
@@ -243,6 +239,6 @@ class HeuristicPolicy(Policy):
         if self.controls_flow:
             frac = np.clip((iso - self.flow_low) / max(self.flow_high - self.flow_low, 1e-9), 0, 1)
             u = self.nominal_flow + frac * (self.max_flow - self.nominal_flow)
-            if self._washout(observation) > self.max_washout:
+            if parts["washed_out"] > self.max_washout:
                 u = self.nominal_flow
         return self.encode(u, mix=bool(mix))

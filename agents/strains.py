@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from conjugation_env.envs.observation import ObservationLayout
+
 from .baselines import episode_rng
 
 __all__ = ["StrainPolicy", "ModelStrainPolicy", "RandomStrainPolicy", "SharedSB3StrainPolicy",
@@ -82,7 +84,7 @@ class SharedSB3StrainPolicy(StrainPolicy):
         from .sb3 import _algo_class
 
         super().__init__(par_env)
-        if not getattr(par_env, "flat_obs", False):
+        if not ObservationLayout.of(par_env).flat:
             raise ValueError(f"{algo}:{path}: shared SB3 strain policies are trained on "
                              "flat_obs=True (SuperSuit needs Box observations): evaluate "
                              "with --env-kwargs '{\"flat_obs\": true}'")

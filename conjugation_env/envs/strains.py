@@ -56,7 +56,7 @@ All float32 in [0, 1]:
 
 * default: ``Dict({"grid": Box(0, 1, (4, H, W)), "scalars": Box(0, 1, (14,))})``.
   ``grid`` channels 0-2: the shared occupancy grid of
-  :func:`~conjugation_env.envs.observation.occupancy_grid` (area fraction of
+  :func:`~conjugation_env.envs.observation.role_grid` (area fraction of
   each ``H x W`` bin covered by donors, recipients, transconjugants; row 0 =
   top of the domain); channel 3: the same for the agent's own strain's cells
   (all roles).  ``scalars`` 0-7: the shared
@@ -409,9 +409,7 @@ class StrainsParallelEnv(ParallelEnv):
 
     def _decide(self, sim: Simulator, parsed: dict[str, np.ndarray]) -> None:
         """Set each acting strain's effort and growth chance (the burden formula)."""
-        cells = sim.cells
-        n_cells = np.bincount(cells.strain, minlength=self.n_strains)
-        carriers = np.bincount(cells.strain[cells.plasmid], minlength=self.n_strains)
+        n_cells, carriers = self._strain_counts(sim)
         for agent, a in parsed.items():
             k = self._index[agent]
             effort = float((a[0] + 1.0) * 0.5 * self.max_effort)
@@ -447,6 +445,12 @@ class StrainsParallelEnv(ParallelEnv):
             return float(transfers[k] / max(1, int(at_risk.sum())))
         return float(-conversions[k] / max(1, int(at_risk[k])))
 
+    def _strain_counts(self, sim: Simulator) -> tuple[np.ndarray, np.ndarray]:
+        """Living cells, and those carrying the plasmid, per strain."""
+        cells = sim.cells
+        return (np.bincount(cells.strain, minlength=self.n_strains),
+                np.bincount(cells.strain[cells.plasmid], minlength=self.n_strains))
+
     def _recipients(self, sim: Simulator) -> np.ndarray:
         """Plasmid-free living cells per strain."""
         cells = sim.cells
@@ -470,9 +474,7 @@ class StrainsParallelEnv(ParallelEnv):
         sim = self.engine.sim
         grid, shared = self._shared(sim)
         own = self._strain_grids(sim)
-        cells = sim.cells
-        n_cells = np.bincount(cells.strain, minlength=self.n_strains)
-        carriers = np.bincount(cells.strain[cells.plasmid], minlength=self.n_strains)
+        n_cells, carriers = self._strain_counts(sim)
         out = {}
         for agent in agents:
             k = self._index[agent]
@@ -492,9 +494,7 @@ class StrainsParallelEnv(ParallelEnv):
     def _infos(self, agents: list[str], transfers: np.ndarray, conversions: np.ndarray,
                at_risk: np.ndarray) -> dict[str, dict[str, Any]]:
         sim = self.engine.sim
-        cells = sim.cells
-        n_cells = np.bincount(cells.strain, minlength=self.n_strains)
-        carriers = np.bincount(cells.strain[cells.plasmid], minlength=self.n_strains)
+        n_cells, carriers = self._strain_counts(sim)
         common = {"Y": float(sim.Y), "minutes": float(sim.minutes),
                   "decision": self.engine.decision, "sim_seed": self.engine.sim_seed}
         out = {}

@@ -1,0 +1,112 @@
+"""The episode engine under both envs: no RL library, the time grid, seeding, the cache."""
+
+from __future__ import annotations
+
+import pickle
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conjugation_env.envs.conjugation import ConjugationEnv
+from conjugation_env.envs.engine import EpisodeEngine, TimeGrid, seeded_generator
+
+from .conftest import SHORT
+
+
+def test_the_engine_runs_an_episode_without_any_rl_library():
+    code = ("import sys; sys.modules['gymnasium'] = sys.modules['pettingzoo'] = None; "
+            "import numpy as np; "
+            "from conjugation_env.envs.engine import EpisodeEngine; "
+            "from conjugation_env.envs.observation import role_grid; "
+            "e = EpisodeEngine('plain', start_minutes=10, end_minutes=25, decision_minutes=5); "
+            "e.reset(np.random.default_rng(0)); "
+            "[e.advance() for _ in range(e.n_decisions)]; "
+            "print(e.over, e.progress, role_grid(e.sim, (4, 4)).shape)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "True 1.0 (3, 4, 4)"
+
+
+def test_time_grid_ends_on_end_minutes_with_a_shorter_last_interval():
+    env = ConjugationEnv("mixing", start_minutes=10.0, end_minutes=32.0, decision_minutes=10.0)
+    grid = env.engine.grid
+    m2i = env.params.minutes_to_iterations
+    assert grid.n_decisions == env.n_decisions == 3
+    assert grid.start_iteration == m2i(10.0)
+    assert grid.targets == (m2i(20.0), m2i(30.0), m2i(32.0))
+    assert grid.progress(grid.start_iteration) == 0.0 and grid.progress(grid.end_iteration) == 1.0
+    assert TimeGrid(5, (5,)).episode_iterations == 1  # never a division by zero
+
+
+def test_seeded_generator_follows_gymnasiums_reset_rule():
+    from gymnasium.utils import seeding
+
+    ours, theirs = seeded_generator(7, None), seeding.np_random(7)[0]
+    assert np.array_equal(ours.integers(2**31 - 1, size=5), theirs.integers(2**31 - 1, size=5))
+    assert seeded_generator(None, ours) is ours  # seed=None continues the stream
+    assert isinstance(seeded_generator(None, None), np.random.Generator)  # fresh entropy
+    with pytest.raises(ValueError, match="seed=-1: expected an integer >= 0"):
+        seeded_generator(-1, None)
+
+
+def test_both_envs_draw_the_same_simulator_seeds():
+    from conjugation_env import strains_v0
+
+    gym_env = ConjugationEnv("plain", **SHORT)
+    par_env = strains_v0.parallel_env(scene="plain", **SHORT)
+    for seed in (5, None, None, 11):
+        gym_seed = gym_env.reset(seed=seed)[1]["sim_seed"]
+        par_seed = par_env.reset(seed=seed)[1]["strain_0"]["sim_seed"]
+        assert gym_seed == par_seed
+
+
+def test_advance_runs_to_the_next_decision_and_stops_at_the_end():
+    engine = EpisodeEngine("plain", start_minutes=10.0, end_minutes=25.0, decision_minutes=5.0)
+    with pytest.raises(RuntimeError, match="reset"):
+        engine.advance()
+    assert engine.reset(np.random.default_rng(0)) is False
+    assert engine.sim.iteration == engine.grid.start_iteration and engine.progress == 0.0
+    for k in range(engine.n_decisions):
+        engine.advance()
+        assert engine.decision == k + 1 and engine.sim.iteration == engine.grid.targets[k]
+    assert engine.over
+    with pytest.raises(RuntimeError, match="episode is over"):
+        engine.advance()
+
+
+def test_restored_colonies_never_write_into_the_cache():
+    engine = EpisodeEngine("plain", start_minutes=10.0, end_minutes=25.0, decision_minutes=5.0)
+    engine.reset(np.random.default_rng(3))
+    first = engine.sim.world.positions().copy()
+    engine.advance()
+    assert engine.reset(np.random.default_rng(3)) is True  # the same seed: a hit
+    np.testing.assert_array_equal(engine.sim.world.positions(), first)
+    assert engine.cache_info() == {"hits": 1, "misses": 1, "entries": 1, "capacity": 32}
+
+
+def test_a_pickled_engine_continues_alike():
+    engine = EpisodeEngine("plain", start_minutes=10.0, end_minutes=25.0, decision_minutes=5.0)
+    assert pickle.loads(pickle.dumps(engine)).sim is None
+    engine.reset(np.random.default_rng(1))
+    engine.advance()
+    twin = pickle.loads(pickle.dumps(engine))
+    engine.advance()
+    twin.advance()
+    assert twin.sim is not engine.sim and twin.decision == engine.decision
+    np.testing.assert_array_equal(twin.sim.world.positions(), engine.sim.world.positions())
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    ({"decision_minutes": 0}, r"decision_minutes=0: expected a finite number > 0"),
+    ({"start_minutes": -1.0}, r"start_minutes=-1.0: expected a finite number >= 0"),
+    ({"end_minutes": 5.0}, r"end_minutes=5.0: expected a finite number > 10"),
+    ({"cache_size": 2.0}, r"cache_size=2.0: expected an integer >= 0"),
+    ({"initial_states": 0}, r"initial_states=0: expected an integer >= 1"),
+    ({"parameters": [("p_d", 1)]}, r"parameters=.*expected a mapping"),
+])
+def test_bad_engine_arguments_name_the_argument_and_the_range(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        EpisodeEngine("plain", **{"start_minutes": 10.0, "decision_minutes": 5.0, **kwargs})
