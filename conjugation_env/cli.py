@@ -1,6 +1,8 @@
 """The ``conjugation-env`` command line.
 
-``conjugation-env run SCENE`` runs a scene and writes, under ``--out``:
+``conjugation-env run SCENE`` runs a scene through the run service
+(:mod:`conjugation_env.runs`: the metrics, the progress bar, the movie frames
+and the snapshots are its observers) and writes, under ``--out``:
 ``metrics.csv`` (time series with ``#`` header lines), ``final.npz`` (a
 snapshot of the final state), ``colony.png`` (donors red, recipients yellow,
 transconjugants green), ``timeseries.png``, ``summary.json`` (counts,
@@ -13,15 +15,24 @@ All files are written atomically.
 params`` lists the parameters with defaults and units.  ``conjugation-env
 sweep SPEC`` runs a grid of runs into one table (:mod:`conjugation_env.sweep`);
 ``validate``, ``evaluate`` and ``sweep`` take ``--backend process|ray``.
+
+Other packages add commands as entry points of the group
+:data:`COMMANDS_GROUP`: ``train`` and ``evaluate`` come from
+:mod:`training.commands` that way, so this package never imports its consumers
+(``agents``, ``training``); such a command is imported only when it is
+invoked (``conjugation-env --help`` reads its help from its source).
 """
 
 from __future__ import annotations
 
+import ast
 import contextlib
+import importlib.util
 import json
 import math
 import sys
 import time
+from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 
 import click
@@ -31,7 +42,72 @@ from .sim.params import PARAMETER_TABLE, ParameterError, Parameters
 from .sim.scene import SceneError, load_scene, shipped_scenes
 from .sim.snapshot import SnapshotError
 
-__all__ = ["main"]
+__all__ = ["main", "backend_options", "CommandGroup", "COMMANDS_GROUP"]
+
+#: The entry-point group through which other packages add sub-commands.
+COMMANDS_GROUP = "conjugation_env.commands"
+
+
+class CommandGroup(click.Group):
+    """The built-in commands and those declared under :data:`COMMANDS_GROUP`: listed by
+    name, imported only when invoked (a built-in command wins over a same-named one)."""
+
+    def _declared(self) -> dict[str, EntryPoint]:
+        return {ep.name: ep for ep in entry_points(group=COMMANDS_GROUP)
+                if ep.name not in self.commands}
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted({*self.commands, *self._declared()})
+
+    def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
+        if name in self.commands:
+            return self.commands[name]
+        ep = self._declared().get(name)
+        if ep is None:
+            return None
+        try:
+            return ep.load()
+        except ImportError as e:
+            raise click.ClickException(
+                f"'{name}' comes from {ep.value}, which cannot be imported ({e}): install "
+                "the package that provides it (pip install 'conjugation_env[train]')"
+            ) from None
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        """Click's command list, with the declared commands' help read from their
+        source instead of importing them."""
+        commands = {n: c for n, c in self.commands.items() if not c.hidden}
+        for name, ep in self._declared().items():
+            commands[name] = click.Command(name, help=_source_help(ep) or f"(from {ep.module})")
+        if commands:
+            limit = formatter.width - 6 - max(len(n) for n in commands)
+            rows = [(n, commands[n].get_short_help_str(limit)) for n in sorted(commands)]
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
+
+
+def _source_help(ep: EntryPoint) -> str:
+    """The docstring of the function that ``ep`` names, read from its module's source
+    file without importing anything ("" where the file or function is not found)."""
+    top, *rest = ep.module.split(".")
+    try:
+        spec = importlib.util.find_spec(top)
+    except (ImportError, ValueError):
+        return ""
+    if spec is None or spec.origin is None:
+        return ""
+    path = Path(spec.origin)
+    for part in rest:
+        sub = path.parent / part
+        path = sub / "__init__.py" if sub.is_dir() else sub.with_suffix(".py")
+    try:
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+    except (OSError, SyntaxError, ValueError):
+        return ""
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef) and node.name == ep.attr:
+            return ast.get_docstring(node) or ""
+    return ""
 
 
 class _Minutes(click.ParamType):
@@ -53,7 +129,7 @@ class _Minutes(click.ParamType):
         return x
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=CommandGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="conjugation-env")
 def main() -> None:
     """Agent-based simulation of bacterial conjugation (the DiSCUS model)."""
@@ -62,8 +138,9 @@ def main() -> None:
 _BACKEND_CHOICE = click.Choice(["process", "ray"])
 
 
-def _backend_options(fn):
-    """--backend / --workers / --address, shared by sweep, validate and evaluate."""
+def backend_options(fn):
+    """The ``--backend`` and ``--address`` options, shared by sweep, validate and
+    evaluate (:mod:`training.commands`)."""
     fn = click.option("--address", default=None, metavar="ADDR",
                       help="Ray cluster to use with --backend ray ('auto', HOST:6379 or "
                       "ray://HOST:10001); default: start a local Ray instance.")(fn)
@@ -107,15 +184,42 @@ def _backend_options(fn):
 def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ...],
         accuracy: str | None, out: Path | None, snapshot_every: float | None, resume: bool,
         mix_at: tuple[float, ...], movie: bool, movie_every: float, movie_width: int,
-        movie_format: str,
-        flow_arrows: bool, progress: bool) -> None:
+        movie_format: str, flow_arrows: bool, progress: bool) -> None:
     """Run SCENE (a shipped scene name, NAME:VARIANT, or a scene file)."""
-    from tqdm import tqdm
-
+    from .runs import Observer
+    from .runs import run as run_to_end
     from .sim.metrics import MetricsRecorder
-    from .sim.render import MovieWriter, save_colony_png, save_timeseries_png
-    from .sim.simulator import PlacementError, Simulator
-    from .sim.snapshot import load_snapshot, save_snapshot
+
+    spec, sc, params = _run_spec(scene, assignments, accuracy, seed, minutes, mix_at)
+    out = out or Path("runs") / sc.name.replace(":", "_")
+    out.mkdir(parents=True, exist_ok=True)
+    snap_path = out / "snapshot.npz"
+    sim, metrics_state = _simulator(spec, params, snap_path, resume)
+    recorder = MetricsRecorder(sim)
+    recorder.load_state(metrics_state)
+    target = spec.end_iteration(sim)
+    # in this order at each iteration: sample, progress, frame, then the snapshot (it
+    # holds the samples so far)
+    observers = [Observer(lambda _: recorder.sample_once(), minutes=recorder.interval,
+                          at_end=True)]
+    start = time.perf_counter()
+    with contextlib.ExitStack() as stack:
+        if progress:
+            observers.append(_progress_bar(stack, sim, target, sc.name))
+        if movie:
+            observers.append(_movie(stack, sim, out / f"movie.{movie_format}", movie_every,
+                                    movie_width, flow_arrows))
+        if snapshot_every and sim.params.minutes_to_iterations(snapshot_every):
+            observers.append(_snapshots(sim, recorder, snapshot_every, target, snap_path))
+        run_to_end(sim, observers, until=target)
+    _write_outputs(sim, recorder, out, time.perf_counter() - start, flow_arrows)
+
+
+def _run_spec(scene: str, assignments: tuple[str, ...], accuracy: str | None, seed: int,
+              minutes: float | None, mix_at: tuple[float, ...]):
+    """``(RunSpec, Scene, Parameters)`` of ``conjugation-env run``'s arguments (a bad
+    scene or parameter is a one-line error)."""
+    from .runs import RunSpec
 
     try:
         sc = load_scene(scene)
@@ -125,72 +229,100 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
         params = sc.build_parameters(overrides)
     except (SceneError, ParameterError) as e:
         raise click.ClickException(str(e)) from None
-    out = out or Path("runs") / sc.name.replace(":", "_")
-    out.mkdir(parents=True, exist_ok=True)
-    total_minutes = sc.minutes if minutes is None else minutes
-    snap_path = out / "snapshot.npz"
+    return RunSpec(sc, overrides, seed=seed, minutes=minutes, mix_at=mix_at), sc, params
 
-    metrics_state: dict = {}
-    if resume:
+
+def _simulator(spec, params: Parameters, snap_path: Path, resume: bool):
+    """``(simulator, metrics state)``: fresh from ``spec``, or with ``resume`` continued
+    from ``snap_path`` (which must come from the same scene, seed and parameters)."""
+    from .sim.simulator import PlacementError
+    from .sim.snapshot import load_snapshot
+
+    if not resume:
         try:
-            sim, extra = load_snapshot(snap_path)
-        except SnapshotError as e:
-            raise click.ClickException(f"--resume: {e}") from None
-        if sim.params != params or sim.scene.name != sc.name or sim.seed != seed:
-            raise click.ClickException(
-                f"--resume: {snap_path} was written by another run (scene, seed or "
-                "parameters differ); run without --resume or use another --out")
-        metrics_state = extra.get("metrics", {})
-    else:
-        try:
-            sim = Simulator(sc, params, seed=seed)
-            for minutes in mix_at:
-                sim.schedule_mix(minutes)
+            return spec.simulator(spec.scene), {}
         except (PlacementError, ValueError) as e:
             raise click.ClickException(str(e)) from None
-    recorder = MetricsRecorder(sim)
-    recorder.load_state(metrics_state)
-    recorder.maybe_sample()
-    target = params.minutes_to_iterations(total_minutes)
-    snap_every = (params.minutes_to_iterations(snapshot_every) if snapshot_every else None)
-    frame_every = params.minutes_to_iterations(movie_every) or 1
-    start = time.perf_counter()
-    bar = tqdm(total=target, initial=min(sim.iteration, target), unit="it",
-               disable=not progress, desc=sc.name, file=sys.stderr)
-    with contextlib.ExitStack() as stack:
-        film = None
-        if movie:
-            film = stack.enter_context(MovieWriter(out / f"movie.{movie_format}", sim,
-                                                   width_px=movie_width,
-                                                   flow_arrows=flow_arrows))
-            film.add_frame(sim)
-        while sim.iteration < target:
-            sim.step()
-            recorder.maybe_sample()
-            bar.update(1)
-            if sim.iteration % 200 == 0:
-                bar.set_postfix(cells=sim.cells.n, Y=f"{sim.Y:.3f}", refresh=False)
-            if film is not None and sim.iteration % frame_every == 0:
-                film.add_frame(sim)
-            if snap_every and sim.iteration % snap_every == 0 and sim.iteration < target:
-                save_snapshot(sim, snap_path, extra={"metrics": recorder.state()})
-    bar.close()
-    wall = time.perf_counter() - start
-    if not recorder.rows or recorder.rows[-1]["iteration"] != sim.iteration:
-        recorder.sample()
+    try:
+        sim, extra = load_snapshot(snap_path)
+    except SnapshotError as e:
+        raise click.ClickException(f"--resume: {e}") from None
+    if sim.params != params or sim.scene.name != spec.scene.name or sim.seed != spec.seed:
+        raise click.ClickException(
+            f"--resume: {snap_path} was written by another run (scene, seed or "
+            "parameters differ); run without --resume or use another --out")
+    return sim, extra.get("metrics", {})
 
+
+def _progress_bar(stack: contextlib.ExitStack, sim, target: int, name: str):
+    """An observer that moves a progress bar (stderr) every iteration; cell count and
+    Y every 200 iterations."""
+    from tqdm import tqdm
+
+    from .runs import Observer
+
+    bar = tqdm(total=target, initial=min(sim.iteration, target), unit="it", desc=name,
+               file=sys.stderr)
+    stack.callback(bar.close)
+
+    def advance(sim) -> None:
+        bar.update(sim.iteration - bar.n)
+        if sim.iteration % 200 == 0:
+            bar.set_postfix(cells=sim.cells.n, Y=f"{sim.Y:.3f}", refresh=False)
+
+    return Observer(advance, iterations=1, at_start=False)
+
+
+def _movie(stack: contextlib.ExitStack, sim, path: Path, every: float, width: int,
+           flow_arrows: bool):
+    """An observer that adds a movie frame every ``every`` simulated minutes (whole
+    iterations, at least one), after a first frame of the state now."""
+    from .runs import Observer
+    from .sim.render import MovieWriter
+
+    film = stack.enter_context(MovieWriter(path, sim, width_px=width,
+                                           flow_arrows=flow_arrows))
+    film.add_frame(sim)
+    return Observer(film.add_frame, iterations=sim.params.minutes_to_iterations(every) or 1,
+                    at_start=False)
+
+
+def _snapshots(sim, recorder, every: float, target: int, path: Path):
+    """An observer that writes ``path`` every ``every`` simulated minutes (multiples of
+    that many whole iterations), except at the run's last iteration ``target``.
+
+    A snapshot rebuilds the physics space from the state, so its iterations are
+    part of the trajectory: a resumed run continues exactly like an unbroken one.
+    """
+    from .runs import Observer
+    from .sim.snapshot import save_snapshot
+
+    def save(sim) -> None:
+        if sim.iteration < target:
+            save_snapshot(sim, path, extra={"metrics": recorder.state()})
+
+    return Observer(save, iterations=sim.params.minutes_to_iterations(every), at_start=False)
+
+
+def _write_outputs(sim, recorder, out: Path, wall: float, flow_arrows: bool) -> None:
+    """Write ``metrics.csv``, ``final.npz``, the two pictures and ``summary.json``
+    under ``out``, and say where in one line."""
+    from .sim.io import atomic_write_text
+    from .sim.render import save_colony_png, save_timeseries_png
+    from .sim.snapshot import save_snapshot
+
+    name = sim.scene.name
     recorder.to_csv(out / "metrics.csv")
     save_snapshot(sim, out / "final.npz", extra={"metrics": recorder.state()})
     save_colony_png(sim, out / "colony.png", flow_arrows=flow_arrows)
     save_timeseries_png(recorder.table(), out / "timeseries.png",
-                        title=f"{sc.name}, seed {seed}")
-    summary = {"scene": sc.name, "seed": seed, "minutes": sim.minutes,
+                        title=f"{name}, seed {sim.seed}")
+    summary = {"scene": name, "seed": sim.seed, "minutes": sim.minutes,
                "iterations": sim.iteration, "wall_seconds": round(wall, 3),
                **sim.describe(), "stage_seconds": sim.timing_report()}
-    from .sim.io import atomic_write_text
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     c = sim.counts()
-    click.echo(f"{sc.name}: {sim.minutes:.0f} min, {c['total']} cells (D={c['donor']} "
+    click.echo(f"{name}: {sim.minutes:.0f} min, {c['total']} cells (D={c['donor']} "
                f"R={c['recipient']} T={c['transconjugant']}), Y={sim.Y:.4f}, "
                f"{wall:.1f} s wall -> {out}/")
 
@@ -203,7 +335,7 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
               help="First replicate seed.")
 @click.option("--workers", type=click.IntRange(min=1), default=None,
               help="Simulations at a time (default 2; on a Ray cluster, as many as it has).")
-@_backend_options
+@backend_options
 def validate(quick: bool, out: Path, seed_base: int, workers: int | None, backend: str,
              address: str | None) -> None:
     """Run the paper's validation experiments; print claim, figure, criterion, PASS/FAIL.
@@ -226,7 +358,7 @@ def validate(quick: bool, out: Path, seed_base: int, workers: int | None, backen
               help="Output folder (default: runs/sweep/NAME).")
 @click.option("--workers", type=click.IntRange(min=1), default=None,
               help="Runs at a time (default: the CPU count; on a Ray cluster: its CPUs).")
-@_backend_options
+@backend_options
 @click.option("--format", "fmt", type=click.Choice(["csv", "parquet", "both"]),
               default="csv", show_default=True, help="Results table format (parquet needs "
               "pyarrow).")
@@ -288,67 +420,6 @@ def params(markdown: bool) -> None:
             click.echo(f"| `{name}` | {default} | {unit} | {doc}{mark} |")
         else:
             click.echo(f"{name:24s} {default:>10s}  {unit:22s} {doc}")
-
-
-@main.command(context_settings={"ignore_unknown_options": True, "allow_extra_args": True,
-                                "help_option_names": []})
-@click.argument("args", nargs=-1, type=click.UNPROCESSED)
-def train(args: tuple[str, ...]) -> None:
-    """Train a policy: ENV_ID --algo ppo|dqn|sac [...] with SB3 (python -m training.train -h),
-    or ENV_ID --algo ppo --backend rllib [...] with RLlib (python -m training.rllib_train -h)."""
-    argv, backend = list(args), "sb3"
-    for i, a in enumerate(argv):
-        if a == "--backend" and i + 1 < len(argv):
-            backend = argv[i + 1]
-            del argv[i:i + 2]
-            break
-        if a.startswith("--backend="):
-            backend = a.split("=", 1)[1]
-            del argv[i]
-            break
-    if backend == "rllib":
-        from training.rllib_train import main as rllib_main
-
-        rllib_main(argv)
-    elif backend == "sb3":
-        from training.train import main as train_main
-
-        train_main(argv)
-    else:
-        raise click.ClickException(f"--backend {backend!r}: expected sb3 (default) or rllib")
-
-
-@main.command()
-@click.argument("env_id")
-@click.option("--policies", default="untouched,schedule,heuristic,random", show_default=True,
-              help="Comma-separated agent names (ppo:PATH for a trained model; trusted files).")
-@click.option("--episodes", type=click.IntRange(min=1), default=15, show_default=True)
-@click.option("--seed-base", type=click.IntRange(min=0), default=10_000, show_default=True,
-              help="First held-out env seed (training uses seeds < 10000).")
-@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
-              default=Path("runs/evaluation"), show_default=True)
-@click.option("--env-kwargs", default="{}", show_default=True, help="JSON dict of env kwargs.")
-@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Episode batches at a time (results do not depend on it).")
-@click.option("--references", default="untouched", show_default=True,
-              help="Comma-separated baselines every policy is compared with, paired by seed "
-                   "(e.g. untouched,schedule or untouched,constant:0).")
-@_backend_options
-def evaluate(env_id: str, policies: str, episodes: int, seed_base: int, out: Path,
-             env_kwargs: str, workers: int, references: str, backend: str,
-             address: str | None) -> None:
-    """Run policies on the same held-out seeds; write episodes, summary and paired tables, chart."""
-    from .evaluate import evaluate as run_evaluation
-    from .parallel import BackendError
-
-    names = [p.strip() for p in policies.split(",") if p.strip()]
-    refs = [p.strip() for p in references.split(",") if p.strip()]
-    try:
-        run_evaluation(env_id, names, episodes=episodes, seed_base=seed_base, out=out,
-                       env_kwargs=json.loads(env_kwargs), workers=workers, references=refs,
-                       backend=backend, address=address, echo=click.echo)
-    except BackendError as e:
-        raise click.ClickException(str(e)) from None
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -34,7 +34,7 @@ def test_mixing_train_checkpoint_evaluate(tmp_path, local_ray):
     from agents import make_agent
     from agents.rllib import RLlibPolicy
     from conjugation_env.envs import make
-    from conjugation_env.evaluate import evaluate
+    from training.evaluate import evaluate
     from training.rllib_train import load_rllib_hyperparams, train_rllib
 
     assert load_rllib_hyperparams(MIXING)["env_kwargs"]["flat_obs"] is True  # shipped YAML
@@ -90,7 +90,7 @@ def test_strains_parameter_sharing_checkpoint(tmp_path, local_ray):
     env.step(actions)
     env.close()
     # and through the evaluate command, against the model's own behaviour
-    from conjugation_env.evaluate import evaluate
+    from training.evaluate import evaluate
 
     res = evaluate("strains_v0", [f"rllib:{ckpt}"], episodes=2, out=tmp_path / "ev",
                    env_kwargs={"flat_obs": True, **KW}, echo=None)

@@ -256,7 +256,7 @@ ENV_KW = {"start_minutes": 10.0, "end_minutes": 30.0, "decision_minutes": 5.0}
 
 
 def _evaluate_rows(tmp_path, name, **kw):
-    from conjugation_env.evaluate import evaluate
+    from training.evaluate import evaluate
 
     res = evaluate("conjugation_env/Mixing-v0", ["schedule", "random"], episodes=3,
                    out=tmp_path / name, env_kwargs=ENV_KW, echo=None, **kw)

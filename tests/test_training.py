@@ -19,7 +19,7 @@ def test_train_save_load_evaluate(tmp_path):
 
     from agents import SB3Policy, make_agent
     from conjugation_env.envs import make
-    from conjugation_env.evaluate import SUMMARY_COLUMNS, evaluate
+    from training.evaluate import SUMMARY_COLUMNS, evaluate
     from training.train import load_hyperparams, train
 
     torch.set_num_threads(1)

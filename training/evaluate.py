@@ -34,6 +34,14 @@ results do not depend on either.
 
 Policies are :func:`agents.make_agent` names (SB3 model files are pickles:
 trusted files only).
+
+One episode loop, :func:`run_episode`, serves both kinds of env through an
+:class:`Episodes` adapter (:class:`GymEpisodes` for the Gymnasium envs,
+:class:`StrainEpisodes` for ``strains_v0``); the statistics and tables are
+:mod:`training.comparison`'s.  This module sits on the consumer side, beside
+the training scripts, because it drives the ``agents`` policies:
+:mod:`conjugation_env` never imports it (``conjugation-env evaluate`` reaches
+it through the ``conjugation_env.commands`` entry point, :mod:`training.commands`).
 """
 
 from __future__ import annotations
@@ -42,95 +50,177 @@ import csv
 import io
 import json
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
-from .sim.io import atomic_path, atomic_write_text
+from conjugation_env.parallel import run_tasks
+from conjugation_env.sim.io import atomic_path, atomic_write_text
 
-__all__ = ["evaluate", "run_episodes", "summarise", "pairwise", "EVAL_SEED_BASE", "REFERENCE",
-           "SUMMARY_COLUMNS", "PAIRWISE_COLUMNS"]
+from .comparison import (
+    PAIRWISE_COLUMNS,
+    REFERENCE,
+    SUMMARY_COLUMNS,
+    markdown_table,
+    pairwise,
+    pairwise_table,
+    summarise,
+)
 
+__all__ = ["evaluate", "run_episodes", "run_episode", "episodes_for", "Episodes",
+           "GymEpisodes", "StrainEpisodes", "summarise", "pairwise", "EVAL_SEED_BASE",
+           "REFERENCE", "STRAINS_IDS", "SUMMARY_COLUMNS", "PAIRWISE_COLUMNS", "EPISODE_COLUMNS"]
+
+#: The first held-out env seed (training uses seeds below it, :mod:`training.train`).
 EVAL_SEED_BASE = 10_000
-REFERENCE = "untouched"
-SUMMARY_COLUMNS = ("policy", "n", "mean_Y", "sd_Y", "ci95_low", "ci95_high", "gain_Y",
-                   "gain_pct", "welch_p", "mannwhitney_p", "mean_return", "sd_return")
-PAIRWISE_COLUMNS = ("policy", "reference", "n", "mean_diff", "ci95_low", "ci95_high", "wins",
-                    "ties", "losses", "paired_t_p", "wilcoxon_p")
 EPISODE_COLUMNS = ("policy", "episode", "seed", "sim_seed", "final_Y", "return", "steps",
                    "mixes", "mix_minutes")
-
-
 #: The ids under which ``evaluate`` takes the PettingZoo strains env.
 STRAINS_IDS = ("strains_v0", "conjugation_env/strains_v0")
 
 
-def _run_strain_episodes(policy: str, seeds: Sequence[int], env_kwargs: dict[str, Any],
-                         first_episode: int) -> list[dict[str, Any]]:
-    from agents.strains import make_strain_agent
-    from conjugation_env import strains_v0
+class Episodes(Protocol):
+    """One env and one policy, episode after episode: what :func:`run_episode` drives.
 
-    par = strains_v0.parallel_env(**env_kwargs)
-    agent = make_strain_agent(policy, par)
-    rows = []
-    for i, seed in enumerate(seeds):
-        obs, infos = par.reset(seed=int(seed))
-        agent.reset(seed=int(seed))
-        sim_seed = next(iter(infos.values()))["sim_seed"]
-        returns = dict.fromkeys(par.possible_agents, 0.0)
-        steps = 0
-        while par.agents:
-            actions = {a: agent.act(a, obs[a], infos[a]) for a in par.agents}
-            obs, rewards, _, _, infos = par.step(actions)
-            for a, r in rewards.items():
-                returns[a] += float(r)
-            steps += 1
-        rows.append({"policy": policy, "episode": first_episode + i, "seed": int(seed),
-                     "sim_seed": sim_seed, "final_Y": float(par.sim.Y),
-                     "return": float(np.mean(list(returns.values()))), "steps": steps,
-                     "mixes": 0, "mix_minutes": ""})
-    par.close()
-    return rows
+    ``agents``: the names whose rewards make the return (one for a Gymnasium
+    env, every strain for ``strains_v0``); ``reset(seed)`` starts an episode
+    (env and policy seeded) and returns the simulator seed it drew;
+    ``step()`` acts once for every agent still in the episode and returns
+    their rewards; ``done()``: the episode is over; ``outcome()``: the
+    episode's ``final_Y``, ``mixes`` and ``mix_minutes``.
+    """
+
+    agents: tuple[str, ...]
+
+    def reset(self, seed: int) -> int | None: ...
+
+    def step(self) -> Mapping[str, float]: ...
+
+    def done(self) -> bool: ...
+
+    def outcome(self) -> dict[str, Any]: ...
+
+    def close(self) -> None: ...
+
+
+class GymEpisodes:
+    """A Gymnasium env (:func:`conjugation_env.envs.make`) under an
+    :func:`agents.make_agent` policy; ``final_Y`` is ``info["Y"]`` at the end,
+    ``mix_minutes`` the simulated minutes of the decisions that mixed."""
+
+    agents = ("agent",)
+
+    def __init__(self, env_id: str, policy: str, env_kwargs: Mapping[str, Any]) -> None:
+        import conjugation_env  # noqa: F401  (registers the ids)
+        from agents import make_agent
+        from conjugation_env.envs import make
+
+        self.env = make(env_id, **env_kwargs)
+        self.policy = make_agent(policy, self.env)
+
+    def reset(self, seed: int) -> int | None:
+        self._obs, self._info = self.env.reset(seed=seed)
+        self.policy.reset(seed=seed)
+        self._over = False
+        self._mix_minutes: list[float] = []
+        return self._info.get("sim_seed")
+
+    def step(self) -> dict[str, float]:
+        action = self.policy.act(self._obs, self._info)
+        minutes = float(self._info["minutes"])
+        self._obs, reward, terminated, truncated, self._info = self.env.step(action)
+        if self._info.get("mixed"):
+            self._mix_minutes.append(minutes)
+        self._over = bool(terminated or truncated)
+        return {"agent": reward}
+
+    def done(self) -> bool:
+        return self._over
+
+    def outcome(self) -> dict[str, Any]:
+        return {"final_Y": float(self._info["Y"]), "mixes": int(self._info.get("mixes_used", 0)),
+                "mix_minutes": ";".join(f"{m:g}" for m in self._mix_minutes)}
+
+    def close(self) -> None:
+        self.env.close()
+
+
+class StrainEpisodes:
+    """The PettingZoo ``strains_v0`` parallel env under an
+    :func:`agents.strains.make_strain_agent` policy (one action per strain);
+    ``final_Y`` is the colony's Y at the end (no mixing actions)."""
+
+    def __init__(self, policy: str, env_kwargs: Mapping[str, Any]) -> None:
+        from agents.strains import make_strain_agent
+        from conjugation_env import strains_v0
+
+        self.env = strains_v0.parallel_env(**env_kwargs)
+        self.policy = make_strain_agent(policy, self.env)
+        self.agents = tuple(self.env.possible_agents)
+
+    def reset(self, seed: int) -> int | None:
+        self._obs, self._infos = self.env.reset(seed=seed)
+        self.policy.reset(seed=seed)
+        return next(iter(self._infos.values()))["sim_seed"]
+
+    def step(self) -> dict[str, float]:
+        actions = {a: self.policy.act(a, self._obs[a], self._infos[a]) for a in self.env.agents}
+        self._obs, rewards, _, _, self._infos = self.env.step(actions)
+        return rewards
+
+    def done(self) -> bool:
+        return not self.env.agents
+
+    def outcome(self) -> dict[str, Any]:
+        return {"final_Y": float(self.env.sim.Y), "mixes": 0, "mix_minutes": ""}
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def episodes_for(env_id: str, policy: str, env_kwargs: Mapping[str, Any] | None = None
+                 ) -> Episodes:
+    """The :class:`Episodes` of ``env_id`` (a Gymnasium id, or one of
+    :data:`STRAINS_IDS`) under the policy named ``policy``."""
+    if env_id in STRAINS_IDS:
+        return StrainEpisodes(policy, dict(env_kwargs or {}))
+    return GymEpisodes(env_id, policy, dict(env_kwargs or {}))
+
+
+def run_episode(episodes: Episodes, seed: int) -> dict[str, Any]:
+    """One episode from env seed ``seed``: the record's ``seed``, ``sim_seed``,
+    ``return`` (the mean over the agents of each agent's summed rewards),
+    ``steps`` (decisions) and :meth:`Episodes.outcome`."""
+    sim_seed = episodes.reset(seed)
+    returns = dict.fromkeys(episodes.agents, 0.0)
+    steps = 0
+    while not episodes.done():
+        for agent, reward in episodes.step().items():
+            returns[agent] += float(reward)
+        steps += 1
+    return {"seed": seed, "sim_seed": sim_seed,
+            "return": float(np.mean(list(returns.values()))), "steps": steps,
+            **episodes.outcome()}
 
 
 def run_episodes(env_id: str, policy: str, seeds: Sequence[int],
                  env_kwargs: dict[str, Any] | None = None, first_episode: int = 0
                  ) -> list[dict[str, Any]]:
-    """Run ``policy`` for one episode per env seed; one record per episode (numbered
-    from ``first_episode``).  An episode depends only on its seed (``reset(seed=)``
-    and ``agent.reset(seed=)``), so batches of seeds can run anywhere."""
-    if env_id in STRAINS_IDS:
-        return _run_strain_episodes(policy, seeds, dict(env_kwargs or {}), first_episode)
-    import conjugation_env  # noqa: F401
-    from agents import make_agent
-    from conjugation_env.envs import make
-
-    env = make(env_id, **(env_kwargs or {}))
-    agent = make_agent(policy, env)
+    """Run ``policy`` for one episode per env seed; one record per episode (columns
+    :data:`EPISODE_COLUMNS`, numbered from ``first_episode``).  An episode depends
+    only on its seed (``reset(seed=)`` of env and policy), so batches of seeds
+    can run anywhere."""
+    episodes = episodes_for(env_id, policy, env_kwargs)
     rows = []
-    for i, seed in enumerate(seeds):
-        obs, info = env.reset(seed=int(seed))
-        agent.reset(seed=int(seed))
-        sim_seed = info.get("sim_seed")
-        ret, steps, mix_minutes = 0.0, 0, []
-        while True:
-            action = agent.act(obs, info)
-            minutes = float(info["minutes"])
-            obs, reward, terminated, truncated, info = env.step(action)
-            ret += float(reward)
-            steps += 1
-            if info.get("mixed"):
-                mix_minutes.append(minutes)
-            if terminated or truncated:
-                break
-        rows.append({"policy": policy, "episode": first_episode + i, "seed": int(seed),
-                     "sim_seed": sim_seed,
-                     "final_Y": float(info["Y"]), "return": ret, "steps": steps,
-                     "mixes": int(info.get("mixes_used", 0)),
-                     "mix_minutes": ";".join(f"{m:g}" for m in mix_minutes)})
-    env.close()
+    try:
+        for i, seed in enumerate(seeds):
+            record = {"policy": policy, "episode": first_episode + i,
+                      **run_episode(episodes, int(seed))}
+            rows.append({k: record[k] for k in EPISODE_COLUMNS})
+    finally:
+        episodes.close()
     return rows
 
 
@@ -138,8 +228,6 @@ def _run_batches(env_id: str, policies: Sequence[str], seeds: Sequence[int],
                  env_kwargs: dict[str, Any] | None, workers: int, backend: str,
                  address: str | None) -> list[dict[str, Any]]:
     """Every policy on every seed, in (policy, episode) order."""
-    from .parallel import run_tasks
-
     per_policy = max(1, min(len(seeds), math.ceil(workers / len(policies))))
     size = math.ceil(len(seeds) / per_policy)
     tasks = [{"env_id": env_id, "policy": p, "seeds": list(seeds[k:k + size]),
@@ -154,111 +242,6 @@ def _run_batches(env_id: str, policies: Sequence[str], seeds: Sequence[int],
                                f"{t['seeds'][-1]} failed: {oc.error}\n{oc.traceback}")
         parts[oc.index] = oc.value
     return [r for part in parts for r in part or ()]
-
-
-def _finite(x: float) -> float | None:
-    return float(x) if x is not None and math.isfinite(x) else None
-
-
-def summarise(rows: Sequence[dict[str, Any]], policies: Sequence[str],
-              reference: str = REFERENCE) -> list[dict[str, Any]]:
-    """One summary row per policy (columns :data:`SUMMARY_COLUMNS`); p-values
-    are None for the reference itself and where undefined (e.g. zero variance)."""
-    from scipy import stats
-
-    by = {p: np.array([r["final_Y"] for r in rows if r["policy"] == p]) for p in policies}
-    rets = {p: np.array([r["return"] for r in rows if r["policy"] == p]) for p in policies}
-    ref = by[reference]
-    out = []
-    for p in policies:
-        y, n = by[p], len(by[p])
-        mean = float(y.mean())
-        sd = float(y.std(ddof=1)) if n > 1 else 0.0
-        half = float(stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n)) if n > 1 else 0.0
-        gain = mean - float(ref.mean())
-        welch = mwu = None
-        if p != reference and n > 1 and len(ref) > 1:
-            if sd > 0 or ref.std() > 0:
-                welch = _finite(stats.ttest_ind(y, ref, equal_var=False,
-                                                alternative="greater").pvalue)
-            mwu = _finite(stats.mannwhitneyu(y, ref, alternative="greater").pvalue)
-        out.append({"policy": p, "n": n, "mean_Y": mean, "sd_Y": sd,
-                    "ci95_low": mean - half, "ci95_high": mean + half, "gain_Y": gain,
-                    "gain_pct": _finite(100.0 * gain / ref.mean()) if ref.mean() > 0 else None,
-                    "welch_p": welch, "mannwhitney_p": mwu,
-                    "mean_return": float(rets[p].mean()),
-                    "sd_return": float(rets[p].std(ddof=1)) if n > 1 else 0.0})
-    return out
-
-
-def pairwise(rows: Sequence[dict[str, Any]], policies: Sequence[str],
-             references: Sequence[str]) -> list[dict[str, Any]]:
-    """Each policy against each reference, paired by env seed (columns
-    :data:`PAIRWISE_COLUMNS`): d = final Y(policy) - final Y(reference) per seed.
-
-    p-values are one-sided ("policy greater"), None where undefined (fewer than
-    two pairs, or every difference zero).
-    """
-    from scipy import stats
-
-    y = {(r["policy"], r["seed"]): r["final_Y"] for r in rows}
-    out = []
-    for ref in references:
-        for p in policies:
-            if p == ref:
-                continue
-            seeds = sorted(s for (q, s) in y if q == p and (ref, s) in y)
-            d = np.array([y[p, s] - y[ref, s] for s in seeds])
-            n = len(d)
-            mean = float(d.mean()) if n else float("nan")
-            half = 0.0
-            t_p = w_p = None
-            if n > 1:
-                sd = float(d.std(ddof=1))
-                half = float(stats.t.ppf(0.975, n - 1) * sd / math.sqrt(n))
-                if np.any(d != 0):
-                    if sd > 0:
-                        t_p = _finite(stats.ttest_1samp(d, 0.0, alternative="greater").pvalue)
-                    w_p = _finite(stats.wilcoxon(d, alternative="greater").pvalue)
-            out.append({"policy": p, "reference": ref, "n": n, "mean_diff": mean,
-                        "ci95_low": mean - half, "ci95_high": mean + half,
-                        "wins": int((d > 0).sum()), "ties": int((d == 0).sum()),
-                        "losses": int((d < 0).sum()), "paired_t_p": t_p, "wilcoxon_p": w_p})
-    return out
-
-
-def _fmt(v: Any) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        return f"{v:.4g}"
-    return str(v)
-
-
-def markdown_table(summary: Sequence[dict[str, Any]]) -> str:
-    head = ("| policy | n | final Y mean ± sd | 95 % CI | gain vs untouched | Welch p (>) "
-            "| Mann-Whitney p (>) | return mean ± sd |")
-    lines = [head, "|" + "---|" * 8]
-    for s in summary:
-        gain = _fmt(s["gain_Y"]) + (f" ({s['gain_pct']:+.1f} %)" if s["gain_pct"] is not None
-                                    else "")
-        lines.append(f"| {s['policy']} | {s['n']} | {s['mean_Y']:.4f} ± {s['sd_Y']:.4f} "
-                     f"| [{s['ci95_low']:.4f}, {s['ci95_high']:.4f}] | {gain} "
-                     f"| {_fmt(s['welch_p'])} | {_fmt(s['mannwhitney_p'])} "
-                     f"| {s['mean_return']:.4f} ± {s['sd_return']:.4f} |")
-    return "\n".join(lines) + "\n"
-
-
-def pairwise_table(pairs: Sequence[dict[str, Any]]) -> str:
-    head = ("| policy | vs | n | mean ΔY (paired) | 95 % CI | wins/ties/losses "
-            "| paired t p (>) | Wilcoxon p (>) |")
-    lines = [head, "|" + "---|" * 8]
-    for s in pairs:
-        lines.append(f"| {s['policy']} | {s['reference']} | {s['n']} | {s['mean_diff']:+.4f} "
-                     f"| [{s['ci95_low']:+.4f}, {s['ci95_high']:+.4f}] "
-                     f"| {s['wins']}/{s['ties']}/{s['losses']} | {_fmt(s['paired_t_p'])} "
-                     f"| {_fmt(s['wilcoxon_p'])} |")
-    return "\n".join(lines) + "\n"
 
 
 def _csv_text(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
@@ -316,9 +299,24 @@ def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
     policies = list(dict.fromkeys([*references, *policies]))
     seeds = [seed_base + i for i in range(episodes)]
     rows = _run_batches(env_id, policies, seeds, env_kwargs, workers, backend, address)
-    summary = summarise(rows, policies)
-    pairs = pairwise(rows, policies, references)
+    result = {"env_id": env_id, "env_kwargs": env_kwargs or {}, "seeds": seeds,
+              "policies": policies, "references": references, "episodes": rows,
+              "summary": summarise(rows, policies),
+              "pairwise": pairwise(rows, policies, references)}
     out = Path(out)
+    table, ptable = _write_results(out, result)
+    if echo is not None:
+        echo(table.rstrip())
+        echo("")
+        echo(ptable.rstrip())
+        echo(f"-> {out}/")
+    return result
+
+
+def _write_results(out: Path, result: dict[str, Any]) -> tuple[str, str]:
+    """Write every output file of :func:`evaluate`; return the two Markdown tables."""
+    env_id, seeds, rows = result["env_id"], result["seeds"], result["episodes"]
+    summary, pairs = result["summary"], result["pairwise"]
     table = markdown_table(summary)
     ptable = pairwise_table(pairs)
     atomic_write_text(out / "episodes.csv", _csv_text(rows, EPISODE_COLUMNS))
@@ -328,14 +326,6 @@ def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
     atomic_write_text(out / "pairwise.csv", _csv_text(pairs, PAIRWISE_COLUMNS))
     atomic_write_text(out / "pairwise.md", f"# {env_id}: paired final-Y differences on seeds "
                       f"{seeds[0]}..{seeds[-1]}\n\n" + ptable)
-    result = {"env_id": env_id, "env_kwargs": env_kwargs or {}, "seeds": seeds,
-              "policies": policies, "references": references, "episodes": rows,
-              "summary": summary, "pairwise": pairs}
     atomic_write_text(out / "results.json", json.dumps(result, indent=2) + "\n")
     _plot(out / "final_Y.png", summary, rows, env_id)
-    if echo is not None:
-        echo(table.rstrip())
-        echo("")
-        echo(ptable.rstrip())
-        echo(f"-> {out}/")
-    return result
+    return table, ptable

@@ -24,7 +24,7 @@ logs in ``tb/`` when tensorboard is installed.
 **Seed convention.**  Training uses env seeds below :data:`TRAIN_SEED_LIMIT`
 (10 000): the training envs get ``seed + i`` (i < n_envs), the EvalCallback env
 ``seed + EVAL_CALLBACK_OFFSET`` (5000); ``--seed`` must keep all of them below
-10 000.  Held-out evaluation (:mod:`conjugation_env.evaluate`) uses env seeds
+10 000.  Held-out evaluation (:mod:`training.evaluate`) uses env seeds
 from ``seed_base`` >= 10 000.  An env seed seeds the env's generator, which
 draws the simulator seed of each episode (later resets continue the stream),
 so training and evaluation episodes come from disjoint seeded streams;

@@ -70,8 +70,9 @@ def _vec_env(env_kwargs: dict[str, Any], n_envs: int, seed: int):
 def evaluate_strains(model_path: str | Path, *, episodes: int = 15, seed_base: int = 10_000,
                      env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
     """Final Y of the shared policy and of the model's own behaviour, paired by seed
-    (the episodes and statistics of :mod:`conjugation_env.evaluate`)."""
-    from conjugation_env.evaluate import STRAINS_IDS, pairwise, run_episodes
+    (the episodes of :mod:`training.evaluate`, the statistics of :mod:`training.comparison`)."""
+    from .comparison import pairwise
+    from .evaluate import STRAINS_IDS, run_episodes
 
     kw = {**(env_kwargs or {}), "flat_obs": True}
     seeds = [seed_base + i for i in range(episodes)]

@@ -195,11 +195,15 @@ def mixing_indices(sim: Simulator, ra: np.ndarray | None = None,
 
 
 class MetricsRecorder:
-    """Samples :func:`sample_metrics` every ``interval`` simulated minutes.
+    """A time series of :func:`sample_metrics`, every ``interval`` simulated minutes
+    (default: the scene's ``metrics_interval``).
 
-    Call :meth:`maybe_sample` after every iteration: it samples at the first
-    iteration at or after each multiple of the interval (with 4.5 iterations
-    per minute, a 1-minute interval samples at iterations 0, 5, 9, 14, ...).
+    The recorder does not decide when to sample: the run service does.  Give
+    :func:`conjugation_env.runs.run` the observer
+    ``Observer(lambda sim: recorder.sample_once(), minutes=recorder.interval,
+    at_end=True)``: it samples after the first iteration at or after each
+    multiple of the interval (with 4.5 iterations per minute, a 1-minute
+    interval samples at iterations 0, 5, 9, 14, ...) and after the last one.
     """
 
     def __init__(self, sim: Simulator, interval: float | None = None) -> None:
@@ -210,20 +214,15 @@ class MetricsRecorder:
                              "minutes > 0")
         self.sim = sim
         self.interval = float(interval)
-        self._per_sample = self.interval * sim.params.iterations_per_minute  # iterations
         self.rows: list[dict[str, float]] = []
         self._previous: Positions | None = None
 
-    def _due(self, k: int) -> int:
-        """First iteration at or after ``k`` intervals."""
-        return math.ceil(k * self._per_sample - 1e-9)
-
-    def maybe_sample(self) -> None:
-        """Sample at the first iteration at or after each multiple of the interval."""
-        it = self.sim.iteration
-        k = math.floor(it / self._per_sample + 1e-9)
-        if it == self._due(k) and (not self.rows or self.rows[-1]["iteration"] != it):
-            self.sample()
+    def sample_once(self) -> dict[str, float] | None:
+        """:meth:`sample`, unless the last sample is of this iteration (a resumed run's
+        snapshot already holds the sample at its iteration); the row, or None."""
+        if self.rows and self.rows[-1]["iteration"] == self.sim.iteration:
+            return None
+        return self.sample()
 
     def sample(self) -> dict[str, float]:
         """Sample now (and remember the centres for the next velocity gradient)."""

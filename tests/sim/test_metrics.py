@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from conjugation_env import __version__
+from conjugation_env.runs import Observer, run
 from conjugation_env.sim import DONOR, RECIPIENT, TRANSCONJUGANT, Simulator, load_scene
 from conjugation_env.sim.metrics import MetricsRecorder, read_metrics_csv, sample_metrics
 
@@ -23,11 +24,9 @@ def _plain(seed=1, **over):
 
 
 def _record(sim, iterations, interval=None):
+    """Sample on the run service's grid, as ``conjugation-env run`` does."""
     rec = MetricsRecorder(sim, interval)
-    rec.maybe_sample()
-    for _ in range(iterations):
-        sim.step()
-        rec.maybe_sample()
+    run(sim, [Observer(lambda _: rec.sample_once(), minutes=rec.interval)], until=iterations)
     return rec
 
 

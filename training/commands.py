@@ -1,0 +1,101 @@
+"""The ``conjugation-env train`` and ``conjugation-env evaluate`` sub-commands.
+
+:mod:`conjugation_env.cli` does not import them: ``pyproject.toml`` declares
+them as entry points of the group ``conjugation_env.commands``, and the
+command line imports this module only when one of them is invoked.  The
+training and evaluation code (and with it torch, SB3, gymnasium) is imported
+inside the commands, so loading this module is cheap.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+from collections.abc import Iterator
+from pathlib import Path
+
+import click
+
+from conjugation_env.cli import backend_options
+
+__all__ = ["train", "evaluate"]
+
+#: Optional dependencies whose absence is reported in one line.
+_OPTIONAL = ("gymnasium", "pettingzoo", "supersuit", "stable_baselines3", "torch")
+
+
+@contextlib.contextmanager
+def _needs_extras(command: str) -> Iterator[None]:
+    """A missing optional dependency as a one-line error naming the extra that has it."""
+    try:
+        yield
+    except ModuleNotFoundError as e:
+        if (e.name or "").split(".")[0] not in _OPTIONAL:
+            raise
+        raise click.ClickException(f"{command} needs {e.name}, which is not installed: "
+                                   "pip install 'conjugation_env[train]'") from None
+
+
+@click.command(context_settings={"ignore_unknown_options": True, "allow_extra_args": True,
+                                 "help_option_names": []})
+@click.argument("args", nargs=-1, type=click.UNPROCESSED)
+def train(args: tuple[str, ...]) -> None:
+    """Train a policy: ENV_ID --algo ppo|dqn|sac [...] with SB3 (python -m training.train -h),
+    or ENV_ID --algo ppo --backend rllib [...] with RLlib (python -m training.rllib_train -h)."""
+    argv, backend = list(args), "sb3"
+    for i, a in enumerate(argv):
+        if a == "--backend" and i + 1 < len(argv):
+            backend = argv[i + 1]
+            del argv[i:i + 2]
+            break
+        if a.startswith("--backend="):
+            backend = a.split("=", 1)[1]
+            del argv[i]
+            break
+    if backend == "rllib":
+        from .rllib_train import main as rllib_main
+
+        rllib_main(argv)
+    elif backend == "sb3":
+        from .train import main as train_main
+
+        with _needs_extras("train"):
+            train_main(argv)
+    else:
+        raise click.ClickException(f"--backend {backend!r}: expected sb3 (default) or rllib")
+
+
+@click.command()
+@click.argument("env_id")
+@click.option("--policies", default="untouched,schedule,heuristic,random", show_default=True,
+              help="Comma-separated agent names (ppo:PATH for a trained model; trusted files).")
+@click.option("--episodes", type=click.IntRange(min=1), default=15, show_default=True)
+@click.option("--seed-base", type=click.IntRange(min=0), default=10_000, show_default=True,
+              help="First held-out env seed (training uses seeds < 10000).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("runs/evaluation"), show_default=True)
+@click.option("--env-kwargs", default="{}", show_default=True, help="JSON dict of env kwargs.")
+@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Episode batches at a time (results do not depend on it).")
+@click.option("--references", default="untouched", show_default=True,
+              help="Comma-separated baselines every policy is compared with, paired by seed "
+                   "(e.g. untouched,schedule or untouched,constant:0).")
+@backend_options
+def evaluate(env_id: str, policies: str, episodes: int, seed_base: int, out: Path,
+             env_kwargs: str, workers: int, references: str, backend: str,
+             address: str | None) -> None:
+    """Run policies on the same held-out seeds; write episodes, summary and paired tables, chart."""
+    from conjugation_env.parallel import BackendError
+
+    from .evaluate import evaluate as run_evaluation
+
+    names = [p.strip() for p in policies.split(",") if p.strip()]
+    refs = [p.strip() for p in references.split(",") if p.strip()]
+    try:
+        with _needs_extras("evaluate"):
+            run_evaluation(env_id, names, episodes=episodes, seed_base=seed_base, out=out,
+                           env_kwargs=json.loads(env_kwargs), workers=workers,
+                           references=refs, backend=backend, address=address,
+                           echo=click.echo)
+    except BackendError as e:
+        raise click.ClickException(str(e)) from None
