@@ -79,6 +79,7 @@ from pathlib import Path
 
 import numpy as np
 
+from conjugation_env.runs import Observer, RunSpec, run
 from conjugation_env.sim import Simulator, load_scene
 from conjugation_env.sim.io import atomic_path, atomic_write_text
 from conjugation_env.sim.metrics import sample_metrics
@@ -149,29 +150,32 @@ ERRORS = COLUMNS[8:]
 # ---------------------------------------------------------------------------
 def run_physics(overrides: dict, seeds: list[int], minutes: float, scene: str = "plain"
                 ) -> dict:
-    """Run ``scene`` once per seed; returns the CPU time, overlap and final metrics."""
+    """Run ``scene`` once per seed (the run service); returns the CPU time, the overlap
+    (sampled every 10 iterations) and the final metrics."""
     sc = load_scene(scene)
     finals: dict[str, list[float]] = {"total": [], "Y": [], "density": []}
-    overlap_mean, overlap_max, wall = [], 0.0, 0.0
+    overlap_mean: list[float] = []
+    overlap_max: list[float] = []
+
+    def sample_overlap(sim: Simulator) -> None:
+        if sim.cells.n:
+            _, _, depth = sim.world.contacts()
+            if len(depth):
+                frac = depth / (2 * sim.params.width)
+                overlap_mean.append(float(frac.mean()))
+                overlap_max.append(float(frac.max()))
+
+    wall = 0.0
     for seed in seeds:
-        params = sc.build_parameters(overrides)
         t0 = time.process_time()
-        sim = Simulator(sc, params, seed=seed)
-        n_it = params.minutes_to_iterations(minutes)
-        for k in range(n_it):
-            sim.step()
-            if k % 10 == 9 and sim.cells.n:
-                _, _, depth = sim.world.contacts()
-                if len(depth):
-                    frac = depth / (2 * params.width)
-                    overlap_mean.append(float(frac.mean()))
-                    overlap_max = max(overlap_max, float(frac.max()))
+        sim = run(RunSpec(sc, overrides, seed=seed, minutes=minutes),
+                  [Observer(sample_overlap, iterations=10, at_start=False)])
         wall += time.process_time() - t0
         row = sample_metrics(sim)
         for key in finals:
             finals[key].append(float(row[key]))
     return {"wall_s": wall, "overlap_mean": float(np.mean(overlap_mean)) if overlap_mean
-            else 0.0, "overlap_max": overlap_max,
+            else 0.0, "overlap_max": max([0.0, *overlap_max]),
             **{k: np.array(v) for k, v in finals.items()}}
 
 
@@ -227,9 +231,7 @@ def dense_block(settings: list, cells: int, iterations: int, log) -> list[dict]:
 
     rows, ref = [], None
     for label, knob, overrides in settings:
-        mapping = colony_scene(cells)
-        mapping["parameters"].update(overrides)
-        sim = Simulator(scene_from_mapping(mapping), seed=0)
+        sim = RunSpec(scene_from_mapping(colony_scene(cells)), overrides, seed=0).simulator()
         sim.run(2 * sim.params.growth_speed)  # two growth ticks: the lattice now touches
         means, worst, cpu = [], 0.0, 0.0
         for _ in range(iterations):

@@ -18,7 +18,7 @@ import types
 from pathlib import Path
 
 import conjugation_env.sim.simulator as simulator_module
-from conjugation_env.sim import Simulator, load_scene
+from conjugation_env.runs import RunSpec
 from conjugation_env.sim.io import atomic_write_text
 from conjugation_env.sim.scene import shipped_scenes
 from conjugation_env.sim.simulator import STAGES
@@ -26,7 +26,7 @@ from conjugation_env.sim.simulator import STAGES
 
 def measure(scene_name: str, iterations: int, warmup: int = 30) -> dict:
     """Per-stage seconds per iteration of ``scene_name`` (active stages only)."""
-    sim = Simulator(load_scene(scene_name), seed=0)
+    sim = RunSpec(scene_name, seed=0).simulator()
     sim.run(warmup)
     for k in sim.timings:
         sim.timings[k] = 0.0

@@ -28,6 +28,7 @@ import time
 
 import pymunk
 
+from conjugation_env.runs import RunSpec
 from conjugation_env.sim import Simulator, scene_from_mapping
 from conjugation_env.sim.world import World
 
@@ -76,9 +77,7 @@ def measure(cells: int, rounds: int, steps: int | None = None, seed: int = 0,
     ``clock`` "cpu" times this thread's CPU (robust on a shared machine), "wall"
     the elapsed time.
     """
-    mapping = colony_scene(cells)
-    mapping["parameters"].update(params or {})
-    sim = Simulator(scene_from_mapping(mapping), seed=seed)
+    sim = RunSpec(scene_from_mapping(colony_scene(cells)), params or {}, seed=seed).simulator()
     steps = steps or sim.params.growth_speed
     sim.run(2 * sim.params.growth_speed)  # two growth ticks: the lattice now touches
     dt = sim.params.pymunk_steps

@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from conjugation_env.runs import Observer, RunSpec, run  # noqa: E402
 from conjugation_env.sim import Simulator, load_scene  # noqa: E402
 from conjugation_env.sim.render import MovieWriter, draw_colony, save_colony_png  # noqa: E402
 
@@ -23,17 +24,19 @@ SCENES = ["plain", "channel:test1", "pipe", "pipe_columns", "pipe_zigzag", "cros
           "traps:strong", "mixing:1x3"]
 
 
-def scene_pictures(seed: int = 0) -> None:
-    for name in SCENES:
-        sc = load_scene(name)
-        sim = Simulator(sc, seed=seed)
+def scene_pictures(seed: int = 0, scenes: list[str] | None = None) -> None:
+    """Each scene (default :data:`SCENES`) run for its own duration (the run service),
+    pictured at the end."""
+    for name in scenes or SCENES:
+        spec = RunSpec(name, seed=seed)
+        sim = spec.simulator()
         t0 = time.perf_counter()
-        sim.run(sim.params.minutes_to_iterations(sc.minutes))
+        run(sim, until=spec.end_iteration(sim))
         wall = time.perf_counter() - t0
         c = sim.counts()
         save_colony_png(sim, OUT / f"{name.replace(':', '_')}.png",
                         flow_arrows=sim.flow_field is not None)
-        print(f"{name:14s} {sc.minutes:6.0f} min  {c['total']:4d} cells  "
+        print(f"{name:14s} {sim.scene.minutes:6.0f} min  {c['total']:4d} cells  "
               f"T={c['transconjugant']:3d}  Y={sim.Y:.3f}  {wall:5.1f} s")
 
 
@@ -55,14 +58,13 @@ def trap_streamlines() -> None:
     plt.close(fig)
 
 
-def movie() -> None:
-    sim = Simulator(load_scene("cross"), seed=0)
-    every = sim.params.minutes_to_iterations(20)
+def movie(frames: int = 50, every_minutes: float = 20.0) -> None:
+    """``cross.gif``: the cross scene, a frame every ``every_minutes`` simulated
+    minutes (whole iterations) from the start, ``frames`` frames after the first."""
+    sim = RunSpec("cross", seed=0).simulator()
+    every = sim.params.minutes_to_iterations(every_minutes)
     with MovieWriter(OUT / "cross.gif", sim, fps=8, width_px=300) as film:
-        film.add_frame(sim)
-        for _ in range(50):  # 1000 min
-            sim.run(every)
-            film.add_frame(sim)
+        run(sim, [Observer(film.add_frame, iterations=every)], until=frames * every)
 
 
 if __name__ == "__main__":

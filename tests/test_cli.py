@@ -1,4 +1,4 @@
-"""The conjugation-env command line: outputs, refusals, resume."""
+"""The conjugation-env command line: outputs, refusals, resume, the consumers' commands."""
 
 from __future__ import annotations
 
@@ -71,6 +71,7 @@ def test_resume_continues_like_the_uninterrupted_run(tmp_path):
     assert res.exit_code == 0, res.output
     _, a = read_metrics_csv(full / "metrics.csv")
     _, b = read_metrics_csv(part / "metrics.csv")
+    assert np.all(np.diff(b["iteration"]) > 0)  # the sample at the resumed iteration once
     assert a.keys() == b.keys()
     for k in a:
         assert np.array_equal(a[k], b[k]), k
@@ -127,3 +128,44 @@ def test_train_backend_routes_to_rllib_or_refuses():
     assert r.exit_code == 0 and "--env-runners" in r.output and "--address" in r.output, r.output
     r = CliRunner().invoke(main, ["train", "conjugation_env/Mixing-v0", "--backend=tf"])
     assert r.exit_code == 1 and "expected sb3 (default) or rllib" in r.output, r.output
+
+
+def test_resume_past_the_end_adds_only_the_final_sample(tmp_path):
+    """A snapshot later than the new end: nothing to run, and no sample twice."""
+    out = tmp_path / "r"
+    assert run_cli("run", "plain", "--minutes", "3", "--snapshot-every", "2.2", "--out",
+                   str(out), "--no-progress").exit_code == 0
+    res = run_cli("run", "plain", "--minutes", "1", "--snapshot-every", "2.2", "--resume",
+                  "--out", str(out), "--no-progress")
+    assert res.exit_code == 0, res.output
+    _, cols = read_metrics_csv(out / "metrics.csv")
+    assert list(cols["iteration"]) == [0, 5, 9, 10]  # the snapshot's, then its own end
+
+
+def test_consumer_commands_are_listed_from_their_entry_points():
+    from conjugation_env.cli import CommandGroup
+
+    assert isinstance(main, CommandGroup)
+    res = run_cli("--help")
+    assert res.exit_code == 0
+    assert "Train a policy" in res.output and "Run policies on the same held-out" in res.output
+    assert {"train", "evaluate", "run", "validate"} <= set(main.list_commands(None))
+    res = run_cli("evaluate", "--help")  # imported now, with its options
+    assert res.exit_code == 0 and "--references" in res.output and "--backend" in res.output
+
+
+def test_a_missing_consumer_package_is_one_line(monkeypatch):
+    from importlib.metadata import EntryPoint
+
+    import conjugation_env.cli as cli
+
+    missing = EntryPoint("train", "no_such_consumer.commands:train", cli.COMMANDS_GROUP)
+    monkeypatch.setattr(cli, "entry_points", lambda group: [missing])
+    res = CliRunner().invoke(main, ["--help"])
+    assert res.exit_code == 0 and "(from no_such_consumer.commands)" in res.output
+    assert "evaluate" not in res.output  # only what is declared
+    res = CliRunner().invoke(main, ["train", "conjugation_env/Mixing-v0"])
+    assert res.exit_code == 1
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and "no_such_consumer.commands:train" in lines[0], res.output
+    assert "cannot be imported" in lines[0]

@@ -215,3 +215,55 @@ def test_export_policy_predicts_the_same_from_a_smaller_file(tmp_path):
         p_small = small.policy.get_distribution(t).distribution.probs.detach().numpy()
         assert np.array_equal(p_full, p_small)
     env.close()
+
+
+def test_one_episode_loop_gives_the_env_loops_records():
+    """run_episodes (one loop over an Episodes adapter) against each env's own loop,
+    written out by hand: the same records, to the last bit."""
+    import numpy as np
+
+    from agents import make_agent
+    from agents.strains import make_strain_agent
+    from conjugation_env import strains_v0
+    from conjugation_env.envs import make
+    from training.evaluate import EPISODE_COLUMNS, run_episodes
+
+    rows = run_episodes(ENV, "random", [10_000, 10_001], KW, first_episode=3)
+    assert [tuple(r) for r in rows] == [EPISODE_COLUMNS] * 2
+    env = make(ENV, **KW)
+    agent = make_agent("random", env)
+    for row, seed in zip(rows, (10_000, 10_001), strict=True):
+        obs, info = env.reset(seed=seed)
+        agent.reset(seed=seed)
+        ret, steps, mixed = 0.0, 0, []
+        while True:
+            minutes = float(info["minutes"])
+            obs, reward, term, trunc, info = env.step(agent.act(obs, info))
+            ret, steps = ret + float(reward), steps + 1
+            mixed += [minutes] if info.get("mixed") else []
+            if term or trunc:
+                break
+        assert row == {"policy": "random", "episode": row["episode"], "seed": seed,
+                       "sim_seed": row["sim_seed"], "final_Y": float(info["Y"]),
+                       "return": ret, "steps": steps, "mixes": int(info["mixes_used"]),
+                       "mix_minutes": ";".join(f"{m:g}" for m in mixed)}
+    assert [r["episode"] for r in rows] == [3, 4]
+    env.close()
+
+    kw = {"scene": "plain", "start_minutes": 10.0, "end_minutes": 40.0,
+          "decision_minutes": 10.0, "grid_shape": 4}
+    rows = run_episodes("strains_v0", "random", [10_000], kw)
+    par = strains_v0.parallel_env(**kw)
+    agent = make_strain_agent("random", par)
+    obs, infos = par.reset(seed=10_000)
+    agent.reset(seed=10_000)
+    returns, steps = dict.fromkeys(par.possible_agents, 0.0), 0
+    while par.agents:
+        obs, rewards, _, _, infos = par.step(
+            {a: agent.act(a, obs[a], infos[a]) for a in par.agents})
+        for a, r in rewards.items():
+            returns[a] += float(r)
+        steps += 1
+    assert rows[0]["return"] == float(np.mean(list(returns.values())))
+    assert (rows[0]["steps"], rows[0]["final_Y"], rows[0]["mixes"]) == (steps, par.sim.Y, 0)
+    par.close()
