@@ -34,6 +34,7 @@ import sys
 import time
 from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import click
 
@@ -41,6 +42,12 @@ from . import __version__
 from .sim.params import PARAMETER_TABLE, ParameterError, Parameters
 from .sim.scene import SceneError, load_scene, shipped_scenes
 from .sim.snapshot import SnapshotError
+
+if TYPE_CHECKING:
+    from .runs import Observer, RunSpec
+    from .sim.metrics import MetricsRecorder
+    from .sim.scene import Scene
+    from .sim.simulator import Simulator
 
 __all__ = ["main", "backend_options", "CommandGroup", "COMMANDS_GROUP"]
 
@@ -216,7 +223,8 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
 
 
 def _run_spec(scene: str, assignments: tuple[str, ...], accuracy: str | None, seed: int,
-              minutes: float | None, mix_at: tuple[float, ...]):
+              minutes: float | None, mix_at: tuple[float, ...]
+              ) -> tuple[RunSpec, Scene, Parameters]:
     """``(RunSpec, Scene, Parameters)`` of ``conjugation-env run``'s arguments (a bad
     scene or parameter is a one-line error)."""
     from .runs import RunSpec
@@ -232,7 +240,8 @@ def _run_spec(scene: str, assignments: tuple[str, ...], accuracy: str | None, se
     return RunSpec(sc, overrides, seed=seed, minutes=minutes, mix_at=mix_at), sc, params
 
 
-def _simulator(spec, params: Parameters, snap_path: Path, resume: bool):
+def _simulator(spec: RunSpec, params: Parameters, snap_path: Path, resume: bool
+               ) -> tuple[Simulator, dict[str, Any]]:
     """``(simulator, metrics state)``: fresh from ``spec``, or with ``resume`` continued
     from ``snap_path`` (which must come from the same scene, seed and parameters)."""
     from .sim.simulator import PlacementError
@@ -254,7 +263,8 @@ def _simulator(spec, params: Parameters, snap_path: Path, resume: bool):
     return sim, extra.get("metrics", {})
 
 
-def _progress_bar(stack: contextlib.ExitStack, sim, target: int, name: str):
+def _progress_bar(stack: contextlib.ExitStack, sim: Simulator, target: int, name: str
+                  ) -> Observer:
     """An observer that moves a progress bar (stderr) every iteration; cell count and
     Y every 200 iterations."""
     from tqdm import tqdm
@@ -265,7 +275,7 @@ def _progress_bar(stack: contextlib.ExitStack, sim, target: int, name: str):
                file=sys.stderr)
     stack.callback(bar.close)
 
-    def advance(sim) -> None:
+    def advance(sim: Simulator) -> None:
         bar.update(sim.iteration - bar.n)
         if sim.iteration % 200 == 0:
             bar.set_postfix(cells=sim.cells.n, Y=f"{sim.Y:.3f}", refresh=False)
@@ -273,8 +283,8 @@ def _progress_bar(stack: contextlib.ExitStack, sim, target: int, name: str):
     return Observer(advance, iterations=1, at_start=False)
 
 
-def _movie(stack: contextlib.ExitStack, sim, path: Path, every: float, width: int,
-           flow_arrows: bool):
+def _movie(stack: contextlib.ExitStack, sim: Simulator, path: Path, every: float, width: int,
+           flow_arrows: bool) -> Observer:
     """An observer that adds a movie frame every ``every`` simulated minutes (whole
     iterations, at least one), after a first frame of the state now."""
     from .runs import Observer
@@ -287,7 +297,8 @@ def _movie(stack: contextlib.ExitStack, sim, path: Path, every: float, width: in
                     at_start=False)
 
 
-def _snapshots(sim, recorder, every: float, target: int, path: Path):
+def _snapshots(sim: Simulator, recorder: MetricsRecorder, every: float, target: int,
+               path: Path) -> Observer:
     """An observer that writes ``path`` every ``every`` simulated minutes (multiples of
     that many whole iterations), except at the run's last iteration ``target``.
 
@@ -297,14 +308,15 @@ def _snapshots(sim, recorder, every: float, target: int, path: Path):
     from .runs import Observer
     from .sim.snapshot import save_snapshot
 
-    def save(sim) -> None:
+    def save(sim: Simulator) -> None:
         if sim.iteration < target:
             save_snapshot(sim, path, extra={"metrics": recorder.state()})
 
     return Observer(save, iterations=sim.params.minutes_to_iterations(every), at_start=False)
 
 
-def _write_outputs(sim, recorder, out: Path, wall: float, flow_arrows: bool) -> None:
+def _write_outputs(sim: Simulator, recorder: MetricsRecorder, out: Path, wall: float,
+                   flow_arrows: bool) -> None:
     """Write ``metrics.csv``, ``final.npz``, the two pictures and ``summary.json``
     under ``out``, and say where in one line."""
     from .sim.io import atomic_write_text

@@ -169,3 +169,17 @@ def test_a_missing_consumer_package_is_one_line(monkeypatch):
     lines = res.output.strip().splitlines()
     assert len(lines) == 1 and "no_such_consumer.commands:train" in lines[0], res.output
     assert "cannot be imported" in lines[0]
+
+
+def test_a_missing_optional_dependency_is_one_line(monkeypatch, tmp_path):
+    import training.evaluate
+
+    def evaluate(*args, **kwargs):
+        raise ModuleNotFoundError("No module named 'gymnasium'", name="gymnasium")
+
+    monkeypatch.setattr(training.evaluate, "evaluate", evaluate)
+    res = CliRunner().invoke(main, ["evaluate", "conjugation_env/Mixing-v0", "--out",
+                                    str(tmp_path)])
+    assert res.exit_code == 1
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and "gymnasium" in lines[0] and "conjugation_env[train]" in lines[0]
