@@ -1,0 +1,331 @@
+"""Evaluate policies on held-out seeds: per-episode final Y, summary table, Fig. 5C-style chart.
+
+::
+
+    conjugation-env evaluate conjugation_env/Mixing-v0 \\
+        --policies untouched,schedule,heuristic,random,ppo:runs/.../best_model.zip \\
+        --episodes 15 --seed-base 10000 --out runs/evaluation
+
+``ENV_ID`` ``strains_v0`` (or ``conjugation_env/strains_v0``) evaluates
+policies of the PettingZoo env, one action per strain (:mod:`agents.strains`:
+``untouched`` = the model itself, ``random``, a shared ``ppo:PATH`` from
+``training/train_strains.py`` with ``--env-kwargs '{"flat_obs": true}'``,
+``rllib:PATH``); its ``return`` is the mean over the strains of their returns.
+
+Every policy runs the same episodes: env seeds ``seed_base + i``, i < episodes
+(default ``seed_base`` 10 000: training, :mod:`training.train`, uses seeds
+below 10 000).  Under ``out``: ``episodes.csv`` and ``results.json`` (per
+episode: policy, episode, env seed, simulator seed, final ``Y`` =
+``info["Y"]`` at the end, return, steps, mixes), ``summary.md`` / ``summary.csv``
+(per policy: n, mean and sd of the final Y, t-based 95 % CI, gain over
+``untouched`` (absolute and %), one-sided Welch t-test p and Mann-Whitney U p
+for "greater than untouched"; mean and sd of the return), ``pairwise.md`` /
+``pairwise.csv`` (each policy against each of ``references``, paired by seed:
+every policy runs the same seeds, and the same seed gives the same trajectory
+until the policies' actions differ, so paired differences are far less noisy
+than the unpaired comparison: mean difference with its t-based 95 % CI, wins /
+ties / losses, one-sided paired t-test p and Wilcoxon signed-rank p for
+"greater than the reference"), and ``final_Y.png`` (bars: mean final Y, error
+bars: 95 % CI, dots: episodes).  ``untouched`` is added as the reference if it
+is not listed; the other ``references`` are added to the policies too.  All
+files are written atomically.  ``workers=N`` runs batches of episodes in a
+process pool, ``backend="ray"`` on Ray (``--backend ray [--address ADDR]``);
+results do not depend on either.
+
+Policies are :func:`agents.make_agent` names (SB3 model files are pickles:
+trusted files only).
+
+One episode loop, :func:`run_episode`, serves both kinds of env through an
+:class:`Episodes` adapter (:class:`GymEpisodes` for the Gymnasium envs,
+:class:`StrainEpisodes` for ``strains_v0``); the statistics and tables are
+:mod:`training.comparison`'s.  This module sits on the consumer side, beside
+the training scripts, because it drives the ``agents`` policies:
+:mod:`conjugation_env` never imports it (``conjugation-env evaluate`` reaches
+it through the ``conjugation_env.commands`` entry point, :mod:`training.commands`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from conjugation_env.parallel import run_tasks
+from conjugation_env.sim.io import atomic_path, atomic_write_text
+
+from .comparison import (
+    PAIRWISE_COLUMNS,
+    REFERENCE,
+    SUMMARY_COLUMNS,
+    markdown_table,
+    pairwise,
+    pairwise_table,
+    summarise,
+)
+
+__all__ = ["evaluate", "run_episodes", "run_episode", "episodes_for", "Episodes",
+           "GymEpisodes", "StrainEpisodes", "summarise", "pairwise", "EVAL_SEED_BASE",
+           "REFERENCE", "STRAINS_IDS", "SUMMARY_COLUMNS", "PAIRWISE_COLUMNS", "EPISODE_COLUMNS"]
+
+#: The first held-out env seed (training uses seeds below it, :mod:`training.train`).
+EVAL_SEED_BASE = 10_000
+EPISODE_COLUMNS = ("policy", "episode", "seed", "sim_seed", "final_Y", "return", "steps",
+                   "mixes", "mix_minutes")
+#: The ids under which ``evaluate`` takes the PettingZoo strains env.
+STRAINS_IDS = ("strains_v0", "conjugation_env/strains_v0")
+
+
+class Episodes(Protocol):
+    """One env and one policy, episode after episode: what :func:`run_episode` drives.
+
+    ``agents``: the names whose rewards make the return (one for a Gymnasium
+    env, every strain for ``strains_v0``); ``reset(seed)`` starts an episode
+    (env and policy seeded) and returns the simulator seed it drew;
+    ``step()`` acts once for every agent still in the episode and returns
+    their rewards; ``done()``: the episode is over; ``outcome()``: the
+    episode's ``final_Y``, ``mixes`` and ``mix_minutes``.
+    """
+
+    agents: tuple[str, ...]
+
+    def reset(self, seed: int) -> int | None: ...
+
+    def step(self) -> Mapping[str, float]: ...
+
+    def done(self) -> bool: ...
+
+    def outcome(self) -> dict[str, Any]: ...
+
+    def close(self) -> None: ...
+
+
+class GymEpisodes:
+    """A Gymnasium env (:func:`conjugation_env.envs.make`) under an
+    :func:`agents.make_agent` policy; ``final_Y`` is ``info["Y"]`` at the end,
+    ``mix_minutes`` the simulated minutes of the decisions that mixed."""
+
+    agents = ("agent",)
+
+    def __init__(self, env_id: str, policy: str, env_kwargs: Mapping[str, Any]) -> None:
+        import conjugation_env  # noqa: F401  (registers the ids)
+        from agents import make_agent
+        from conjugation_env.envs import make
+
+        self.env = make(env_id, **env_kwargs)
+        self.policy = make_agent(policy, self.env)
+
+    def reset(self, seed: int) -> int | None:
+        self._obs, self._info = self.env.reset(seed=seed)
+        self.policy.reset(seed=seed)
+        self._over = False
+        self._mix_minutes: list[float] = []
+        return self._info.get("sim_seed")
+
+    def step(self) -> dict[str, float]:
+        action = self.policy.act(self._obs, self._info)
+        minutes = float(self._info["minutes"])
+        self._obs, reward, terminated, truncated, self._info = self.env.step(action)
+        if self._info.get("mixed"):
+            self._mix_minutes.append(minutes)
+        self._over = bool(terminated or truncated)
+        return {"agent": reward}
+
+    def done(self) -> bool:
+        return self._over
+
+    def outcome(self) -> dict[str, Any]:
+        return {"final_Y": float(self._info["Y"]), "mixes": int(self._info.get("mixes_used", 0)),
+                "mix_minutes": ";".join(f"{m:g}" for m in self._mix_minutes)}
+
+    def close(self) -> None:
+        self.env.close()
+
+
+class StrainEpisodes:
+    """The PettingZoo ``strains_v0`` parallel env under an
+    :func:`agents.strains.make_strain_agent` policy (one action per strain);
+    ``final_Y`` is the colony's Y at the end (no mixing actions)."""
+
+    def __init__(self, policy: str, env_kwargs: Mapping[str, Any]) -> None:
+        from agents.strains import make_strain_agent
+        from conjugation_env import strains_v0
+
+        self.env = strains_v0.parallel_env(**env_kwargs)
+        self.policy = make_strain_agent(policy, self.env)
+        self.agents = tuple(self.env.possible_agents)
+
+    def reset(self, seed: int) -> int | None:
+        self._obs, self._infos = self.env.reset(seed=seed)
+        self.policy.reset(seed=seed)
+        return next(iter(self._infos.values()))["sim_seed"]
+
+    def step(self) -> dict[str, float]:
+        actions = {a: self.policy.act(a, self._obs[a], self._infos[a]) for a in self.env.agents}
+        self._obs, rewards, _, _, self._infos = self.env.step(actions)
+        return rewards
+
+    def done(self) -> bool:
+        return not self.env.agents
+
+    def outcome(self) -> dict[str, Any]:
+        return {"final_Y": float(self.env.sim.Y), "mixes": 0, "mix_minutes": ""}
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def episodes_for(env_id: str, policy: str, env_kwargs: Mapping[str, Any] | None = None
+                 ) -> Episodes:
+    """The :class:`Episodes` of ``env_id`` (a Gymnasium id, or one of
+    :data:`STRAINS_IDS`) under the policy named ``policy``."""
+    if env_id in STRAINS_IDS:
+        return StrainEpisodes(policy, dict(env_kwargs or {}))
+    return GymEpisodes(env_id, policy, dict(env_kwargs or {}))
+
+
+def run_episode(episodes: Episodes, seed: int) -> dict[str, Any]:
+    """One episode from env seed ``seed``: the record's ``seed``, ``sim_seed``,
+    ``return`` (the mean over the agents of each agent's summed rewards),
+    ``steps`` (decisions) and :meth:`Episodes.outcome`."""
+    sim_seed = episodes.reset(seed)
+    returns = dict.fromkeys(episodes.agents, 0.0)
+    steps = 0
+    while not episodes.done():
+        for agent, reward in episodes.step().items():
+            returns[agent] += float(reward)
+        steps += 1
+    return {"seed": seed, "sim_seed": sim_seed,
+            "return": float(np.mean(list(returns.values()))), "steps": steps,
+            **episodes.outcome()}
+
+
+def run_episodes(env_id: str, policy: str, seeds: Sequence[int],
+                 env_kwargs: dict[str, Any] | None = None, first_episode: int = 0
+                 ) -> list[dict[str, Any]]:
+    """Run ``policy`` for one episode per env seed; one record per episode (columns
+    :data:`EPISODE_COLUMNS`, numbered from ``first_episode``).  An episode depends
+    only on its seed (``reset(seed=)`` of env and policy), so batches of seeds
+    can run anywhere."""
+    episodes = episodes_for(env_id, policy, env_kwargs)
+    rows = []
+    try:
+        for i, seed in enumerate(seeds):
+            record = {"policy": policy, "episode": first_episode + i,
+                      **run_episode(episodes, int(seed))}
+            rows.append({k: record[k] for k in EPISODE_COLUMNS})
+    finally:
+        episodes.close()
+    return rows
+
+
+def _run_batches(env_id: str, policies: Sequence[str], seeds: Sequence[int],
+                 env_kwargs: dict[str, Any] | None, workers: int, backend: str,
+                 address: str | None) -> list[dict[str, Any]]:
+    """Every policy on every seed, in (policy, episode) order."""
+    per_policy = max(1, min(len(seeds), math.ceil(workers / len(policies))))
+    size = math.ceil(len(seeds) / per_policy)
+    tasks = [{"env_id": env_id, "policy": p, "seeds": list(seeds[k:k + size]),
+              "env_kwargs": env_kwargs, "first_episode": k}
+             for p in policies for k in range(0, len(seeds), size)]
+    parts: list[list[dict[str, Any]] | None] = [None] * len(tasks)
+    for oc in run_tasks(run_episodes, tasks, backend=backend, workers=workers,
+                        address=address):
+        if not oc.ok:
+            t = tasks[oc.index]
+            raise RuntimeError(f"evaluate: policy {t['policy']!r} on seeds {t['seeds'][0]}.."
+                               f"{t['seeds'][-1]} failed: {oc.error}\n{oc.traceback}")
+        parts[oc.index] = oc.value
+    return [r for part in parts for r in part or ()]
+
+
+def _csv_text(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in columns})
+    return buf.getvalue()
+
+
+def _plot(path: Path, summary, rows, env_id: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [s["policy"] for s in summary]
+    x = np.arange(len(names))
+    means = np.array([s["mean_Y"] for s in summary])
+    err = np.array([[s["mean_Y"] - s["ci95_low"] for s in summary],
+                    [s["ci95_high"] - s["mean_Y"] for s in summary]])
+    fig, ax = plt.subplots(figsize=(1.2 * len(names) + 2, 3.5))
+    ax.bar(x, means, yerr=err, capsize=4, color="0.75", edgecolor="k")
+    rng = np.random.default_rng(0)
+    for i, p in enumerate(names):
+        y = [r["final_Y"] for r in rows if r["policy"] == p]
+        ax.scatter(i + rng.uniform(-0.15, 0.15, len(y)), y, s=10, color="k", zorder=3)
+    labels = [n if len(n) <= 14 else n.split(":")[0] for n in names]
+    ax.set_xticks(x, labels, rotation=20)
+    ax.set_ylabel("final Y = T/(R+T)")
+    ax.set_title(f"{env_id}: final Y (mean, 95 % CI; n = {summary[0]['n']})", fontsize=9)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=120)
+    plt.close(fig)
+
+
+def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
+             seed_base: int = EVAL_SEED_BASE, out: str | Path = "runs/evaluation",
+             env_kwargs: dict[str, Any] | None = None, workers: int = 1,
+             references: Sequence[str] = (REFERENCE,),
+             backend: str = "process", address: str | None = None,
+             echo: Callable[[str], Any] | None = print) -> dict[str, Any]:
+    """Run, summarise and write; return ``{"episodes": rows, "summary": rows,
+    "pairwise": rows, ...}``.  ``references``: the baselines every policy is
+    compared with, paired by seed (``untouched`` always among them).
+
+    ``workers`` > 1 or ``backend="ray"``: the episodes run as batches (each
+    policy's seeds split into enough batches to keep ``workers`` busy) through
+    :func:`conjugation_env.parallel.run_tasks`; the rows are the same as in
+    one process.  A failed batch raises ``RuntimeError`` with its error.
+    """
+    references = list(dict.fromkeys([REFERENCE, *references]))
+    policies = list(dict.fromkeys([*references, *policies]))
+    seeds = [seed_base + i for i in range(episodes)]
+    rows = _run_batches(env_id, policies, seeds, env_kwargs, workers, backend, address)
+    result = {"env_id": env_id, "env_kwargs": env_kwargs or {}, "seeds": seeds,
+              "policies": policies, "references": references, "episodes": rows,
+              "summary": summarise(rows, policies),
+              "pairwise": pairwise(rows, policies, references)}
+    out = Path(out)
+    table, ptable = _write_results(out, result)
+    if echo is not None:
+        echo(table.rstrip())
+        echo("")
+        echo(ptable.rstrip())
+        echo(f"-> {out}/")
+    return result
+
+
+def _write_results(out: Path, result: dict[str, Any]) -> tuple[str, str]:
+    """Write every output file of :func:`evaluate`; return the two Markdown tables."""
+    env_id, seeds, rows = result["env_id"], result["seeds"], result["episodes"]
+    summary, pairs = result["summary"], result["pairwise"]
+    table = markdown_table(summary)
+    ptable = pairwise_table(pairs)
+    atomic_write_text(out / "episodes.csv", _csv_text(rows, EPISODE_COLUMNS))
+    atomic_write_text(out / "summary.csv", _csv_text(summary, SUMMARY_COLUMNS))
+    atomic_write_text(out / "summary.md", f"# {env_id}: final Y on seeds {seeds[0]}.."
+                      f"{seeds[-1]}\n\n" + table)
+    atomic_write_text(out / "pairwise.csv", _csv_text(pairs, PAIRWISE_COLUMNS))
+    atomic_write_text(out / "pairwise.md", f"# {env_id}: paired final-Y differences on seeds "
+                      f"{seeds[0]}..{seeds[-1]}\n\n" + ptable)
+    atomic_write_text(out / "results.json", json.dumps(result, indent=2) + "\n")
+    _plot(out / "final_Y.png", summary, rows, env_id)
+    return table, ptable
