@@ -7,8 +7,10 @@ converts them to micrometres.  Times are in iterations unless the name says
 minutes.  One iteration is one physics step of ``pymunk_steps`` time units.
 
 A bad value (wrong type, NaN, out of range, unknown name) raises
-:class:`ParameterError`, whose message names the parameter and the accepted
-range.  Nothing is clamped.
+:class:`ParameterError`, whose message names the parameter, the value, the
+accepted range (in interval notation) and the unit, as
+``"p_d=1.5: expected a finite number in [0, 1] (probability)"``; the checks
+are those of :mod:`conjugation_env.checks`.  Nothing is clamped.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
+
+from ..checks import boolean, choice, choice_text, integer, number, range_text
 
 __all__ = ["ParameterError", "Parameters", "PARAMETER_TABLE", "ACCURACY_PRESETS"]
 
@@ -35,25 +39,9 @@ def _p(default: Any, doc: str, unit: str = "", *, lo: float | None = None,
         choices=choices, paper=paper))
 
 
-def _range_text(meta: Mapping[str, Any], kind: type) -> str:
-    if meta["choices"]:
-        return "one of " + ", ".join(repr(c) for c in meta["choices"])
-    if kind is bool:
-        return "true or false"
-    lo, hi = meta["lo"], meta["hi"]
-    left = "(" if meta["lo_open"] or lo is None else "["
-    right = ")" if meta["hi_open"] or hi is None else "]"
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
-    what = "an integer" if kind is int else "a finite number"
-    if lo is None and hi is None:
-        return what
-    return f"{what} in {left}{lo_s}, {hi_s}{right}"
-
-
 @dataclass(frozen=True)
 class Parameters:
-    """All model parameters (reference defaults from MODEL.md / paper Table 2).
+    """All model parameters (reference defaults from ``docs/model.md`` / paper Table 2).
 
     Derived quantities (``Gt``, ``iterations_per_minute``, ``cell_density``)
     are read-only properties, so they can never disagree with the parameters
@@ -178,10 +166,9 @@ class Parameters:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            _check(f, value)
-            kind = _kind(f)
-            if kind in (int, float) and type(value) is not kind:
-                object.__setattr__(self, f.name, kind(value))  # 30.0 -> 30, 5 -> 5.0
+            checked = _check(f, value)
+            if type(checked) is not type(value):
+                object.__setattr__(self, f.name, checked)  # 30.0 -> 30, 5 -> 5.0
         if self.length <= 2 * self.width:
             raise ParameterError(
                 f"length={self.length:g} must be greater than 2*width="
@@ -289,9 +276,8 @@ class Parameters:
             else:
                 value = raw
         except ValueError:
-            raise ParameterError(
-                f"{name}={raw!r} is not valid: expected "
-                f"{_range_text(fields[name].metadata, kind)}") from None
+            raise ParameterError(f"{name}={raw!r} is not valid: expected "
+                                 f"{_accepted(fields[name])}") from None
         return name, value
 
 
@@ -328,28 +314,31 @@ def _kind(f: dataclasses.Field) -> type:
     return type(f.default)
 
 
-def _check(f: dataclasses.Field, value: Any) -> None:
-    meta, kind, name = f.metadata, _kind(f), f.name
-    accepted = _range_text(meta, kind)
+def _accepted(f: dataclasses.Field) -> str:
+    """What parameter ``f`` accepts, in words (ranges in interval notation)."""
+    meta, kind = f.metadata, _kind(f)
+    if meta["choices"]:
+        return choice_text(meta["choices"])
     if kind is bool:
-        if not isinstance(value, bool):
-            raise ParameterError(f"{name}={value!r} has the wrong type: expected {accepted}")
-        return
+        return "true or false"
+    return range_text("an integer" if kind is int else "a finite number", meta["lo"],
+                      meta["hi"], meta["lo_open"], meta["hi_open"], interval=True)
+
+
+def _check(f: dataclasses.Field, value: Any) -> Any:
+    """``value`` checked against parameter ``f``'s kind and range (see
+    :mod:`conjugation_env.checks`), as that kind (``30.0`` -> ``30`` for an integer)."""
+    meta, kind, name = f.metadata, _kind(f), f.name
+    if kind is bool:
+        return boolean(name, value, error=ParameterError)
     if kind is str:
-        if not isinstance(value, str) or value not in meta["choices"]:
-            raise ParameterError(f"{name}={value!r} is not accepted: expected {accepted}")
-        return
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{name}={value!r} has the wrong type: expected {accepted}")
-    if kind is int and not (isinstance(value, int) or float(value).is_integer()):
-        raise ParameterError(f"{name}={value!r} is not an integer: expected {accepted}")
-    if not math.isfinite(value):
-        raise ParameterError(f"{name}={value!r} is not finite: expected {accepted}")
-    lo, hi = meta["lo"], meta["hi"]
-    if lo is not None and (value < lo or (meta["lo_open"] and value == lo)):
-        raise ParameterError(f"{name}={value!r} is out of range: expected {accepted}")
-    if hi is not None and (value > hi or (meta["hi_open"] and value == hi)):
-        raise ParameterError(f"{name}={value!r} is out of range: expected {accepted}")
+        return choice(name, value, meta["choices"], error=ParameterError)
+    if kind is int:
+        return integer(name, value, lo=meta["lo"], hi=meta["hi"], unit=meta["unit"],
+                       integral_floats=True, interval=True, error=ParameterError)
+    return number(name, value, lo=meta["lo"], hi=meta["hi"], lo_open=meta["lo_open"],
+                  hi_open=meta["hi_open"], unit=meta["unit"], interval=True,
+                  error=ParameterError)
 
 
 def _table() -> list[tuple[str, str, str, str, bool]]:
