@@ -57,15 +57,14 @@ A scene file is TOML (``.toml``) or YAML (``.yaml``/``.yml``, read with
 from __future__ import annotations
 
 import math
-import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from ..checks import choice, integer, number
+from ..loader import SUFFIXES, load_mapping
 from .cells import DONOR, RECIPIENT, ROLE_NAMES, TRANSCONJUGANT
 from .params import ParameterError, Parameters
 
@@ -75,6 +74,9 @@ __all__ = ["EFFECTS", "SceneError", "Wall", "Obstacle", "OpenBoundary", "FlowSpe
 #: Effects a scene may ask for; absent ones are never built or stepped.
 EFFECTS = ("growth", "division", "conjugation", "program", "washout", "flow")
 SIDES = ("left", "right", "bottom", "top")
+#: How a population's cells are placed, and how far through its cycle each starts.
+PLACEMENTS = ("random", "lattice", "even")
+ELONGATIONS = ("birth", "random")
 _TOP_KEYS = {"name", "description", "minutes", "effects", "domain", "walls", "obstacles", "flow",
              "mix_at",
              "populations", "parameters", "monitor", "regions", "program", "outputs",
@@ -181,25 +183,29 @@ class Scene:
 
 
 # --------------------------------------------------------------------------
+# Reading a scene mapping: one function per top-level key, each naming the key
+# it refuses (numbers and names are checked by conjugation_env.checks).
 def _err(scene: str, where: str, msg: str) -> SceneError:
     return SceneError(f"scene {scene!r}: {where}: {msg}")
 
 
-def _number(scene: str, where: str, v: Any, *, positive: bool = False,
-            nonneg: bool = False) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise _err(scene, where, f"expected a finite number, got {v!r}")
-    if positive and v <= 0:
-        raise _err(scene, where, f"expected a number > 0, got {v!r}")
-    if nonneg and v < 0:
-        raise _err(scene, where, f"expected a number >= 0, got {v!r}")
-    return float(v)
+def _number(scene: str, where: str, v: Any, **bounds: Any) -> float:
+    """Key ``where`` of scene ``scene`` as a finite number in ``bounds`` (see
+    :func:`conjugation_env.checks.number`)."""
+    return number(where, v, context=f"scene {scene!r}", error=SceneError, **bounds)
+
+
+def _choice(scene: str, where: str, v: Any, choices: Sequence[str]) -> str:
+    """Key ``where`` of scene ``scene`` as one of ``choices``."""
+    return choice(where, v, choices, context=f"scene {scene!r}", error=SceneError)
 
 
 def _point(scene: str, where: str, v: Any) -> tuple[float, float]:
+    """A point ``[x, y]`` (lattice units)."""
     if not isinstance(v, (list, tuple)) or len(v) != 2:
         raise _err(scene, where, f"expected a point [x, y], got {v!r}")
-    return (_number(scene, where, v[0]), _number(scene, where, v[1]))
+    return (_number(scene, f"{where}[0]", v[0], unit="lattice units"),
+            _number(scene, f"{where}[1]", v[1], unit="lattice units"))
 
 
 def _table(scene: str, where: str, v: Any, allowed: set[str]) -> Mapping[str, Any]:
@@ -211,11 +217,19 @@ def _table(scene: str, where: str, v: Any, allowed: set[str]) -> Mapping[str, An
     return v
 
 
+def _list(scene: str, where: str, v: Any) -> list[Any]:
+    if not isinstance(v, (list, tuple)):
+        raise _err(scene, where, f"expected a list, got {type(v).__name__}")
+    return list(v)
+
+
 def _region(scene: str, where: str, v: Any, width: float, height: float
             ) -> tuple[float, float, float, float]:
+    """A rectangle ``[x0, y0, x1, y1]`` inside the domain (lattice units)."""
     if not isinstance(v, (list, tuple)) or len(v) != 4:
         raise _err(scene, where, f"expected [x0, y0, x1, y1], got {v!r}")
-    x0, y0, x1, y1 = (_number(scene, where, c) for c in v)
+    x0, y0, x1, y1 = (_number(scene, f"{where}[{k}]", c, unit="lattice units")
+                      for k, c in enumerate(v))
     if not (x0 < x1 and y0 < y1):
         raise _err(scene, where, f"expected x0 < x1 and y0 < y1, got {list(v)}")
     if x0 < 0 or y0 < 0 or x1 > width or y1 > height:
@@ -224,9 +238,9 @@ def _region(scene: str, where: str, v: Any, width: float, height: float
     return (x0, y0, x1, y1)
 
 
-def scene_from_mapping(data: Mapping[str, Any], name: str = "scene",
-                       variant: str | None = None) -> Scene:
-    """Validate a parsed scene mapping (optionally applying a variant)."""
+def _with_variant(data: Any, name: str, variant: str | None
+                  ) -> tuple[str, dict[str, Any]]:
+    """The scene's name and its mapping, with ``variant``'s keys replacing the top level's."""
     if not isinstance(data, Mapping):
         raise SceneError(f"scene {name!r}: expected a table at the top level")
     name = str(data.get("name", name))
@@ -237,143 +251,30 @@ def scene_from_mapping(data: Mapping[str, Any], name: str = "scene",
         if not isinstance(variants, Mapping) or variant not in variants:
             known = sorted(variants) if isinstance(variants, Mapping) else []
             raise _err(name, "variants", f"no variant {variant!r}; known: {known}")
-        patch = _table(name, f"variants.{variant}", variants[variant], _TOP_KEYS - {"variants"})
-        source.update(patch)
+        source.update(_table(name, f"variants.{variant}", variants[variant],
+                             _TOP_KEYS - {"variants"}))
         name = f"{name}:{variant}"
-    data = source
+    return name, source
 
-    description = str(data.get("description", ""))
-    minutes = _number(name, "minutes", data.get("minutes", 300), positive=True)
 
-    effects_raw = data.get("effects", list(EFFECTS[:3]))
-    if not isinstance(effects_raw, (list, tuple)):
-        raise _err(name, "effects", f"expected a list drawn from {list(EFFECTS)}")
-    for e in effects_raw:
-        if e not in EFFECTS:
-            raise _err(name, "effects", f"unknown effect {e!r}; accepted: {list(EFFECTS)}")
-    effects = frozenset(effects_raw)
+def _effects(scene: str, raw: Any) -> frozenset[str]:
+    """The effects the scene asks for, each from :data:`EFFECTS`."""
+    if not isinstance(raw, (list, tuple)):
+        raise _err(scene, "effects", f"expected a list drawn from {list(EFFECTS)}")
+    return frozenset(_choice(scene, f"effects[{i}]", e, EFFECTS) for i, e in enumerate(raw))
 
-    dom = _table(name, "domain", data.get("domain", {}), {"width", "height", "open", "axis"})
-    width = _number(name, "domain.width", dom.get("width", 1000), positive=True)
-    height = _number(name, "domain.height", dom.get("height", 1000), positive=True)
-    axis = _number(name, "domain.axis", dom.get("axis", 0.0))
-    opens = _stretches(name, "domain.open", dom.get("open", []), width, height)
-    if "washout" in effects and not opens:
-        raise _err(name, "effects", "'washout' needs at least one open boundary in domain.open")
 
-    walls: list[Wall] = []
-    for i, w in enumerate(_list(name, "walls", data.get("walls", []))):
-        where = f"walls[{i}]"
-        w = _table(name, where, w, {"a", "b", "points", "radius"})
-        radius = _number(name, where + ".radius", w.get("radius", 1.0), positive=True)
-        if "points" in w:
-            if "a" in w or "b" in w:
-                raise _err(name, where, "give either a and b, or points, not both")
-            pts = [_point(name, where + ".points", p) for p in _list(name, where + ".points",
-                                                                     w["points"])]
-            if len(pts) < 2:
-                raise _err(name, where, "a polyline needs at least 2 points")
-        else:
-            if "a" not in w or "b" not in w:
-                raise _err(name, where, "a wall needs a and b (or points)")
-            pts = [_point(name, where + ".a", w["a"]), _point(name, where + ".b", w["b"])]
-        for a, b in zip(pts[:-1], pts[1:], strict=True):
-            if math.dist(a, b) == 0:
-                raise _err(name, where, f"zero-length wall segment at {list(a)}")
-            walls.append(Wall(a, b, radius))
-
-    obstacles = []
-    for i, o in enumerate(_list(name, "obstacles", data.get("obstacles", []))):
-        where = f"obstacles[{i}]"
-        o = _table(name, where, o, {"center", "radius"})
-        if "center" not in o or "radius" not in o:
-            raise _err(name, where, "an obstacle needs center and radius")
-        obstacles.append(Obstacle(_point(name, where + ".center", o["center"]),
-                                  _number(name, where + ".radius", o["radius"], positive=True)))
-
-    pops = []
-    pop_keys = {"strain", "role", "count", "region", "orientation", "placement", "elongation"}
-    for i, p in enumerate(_list(name, "populations", data.get("populations", []))):
-        where = f"populations[{i}]"
-        p = _table(name, where, p, pop_keys)
-        role_name = p.get("role", "recipient")
-        if role_name not in ROLE_NAMES:
-            raise _err(name, where + ".role", f"{role_name!r} is not one of {list(ROLE_NAMES)}")
-        role = ROLE_NAMES.index(role_name)
-        count = p.get("count")
-        if count is not None and (isinstance(count, bool) or not isinstance(count, int)
-                                  or count < 0):
-            raise _err(name, where + ".count", f"expected an integer >= 0, got {count!r}")
-        if "region" not in p:
-            raise _err(name, where, "a population needs a region [x0, y0, x1, y1]")
-        region = _region(name, where + ".region", p["region"], width, height)
-        orient = p.get("orientation", "random")
-        orientation = None if orient == "random" else _number(name, where + ".orientation",
-                                                              orient)
-        placement = p.get("placement", "random")
-        if placement not in ("random", "lattice", "even"):
-            raise _err(name, where + ".placement",
-                       f"{placement!r} is not 'random', 'lattice' or 'even'")
-        elongation = p.get("elongation", "birth")
-        if elongation not in ("birth", "random"):
-            raise _err(name, where + ".elongation", f"{elongation!r} is not 'birth' or 'random'")
-        pops.append(Population(str(p.get("strain", role_name)), role, count, region,
-                               orientation, placement, elongation))
-    if not pops:
-        raise _err(name, "populations", "a scene needs at least one population")
-
-    params = data.get("parameters", {})
-    if not isinstance(params, Mapping):
-        raise _err(name, "parameters", "expected a table of parameter overrides")
-    try:
-        Parameters.from_mapping(params)
-    except ParameterError as e:
-        raise _err(name, "parameters", str(e)) from None
-
-    mon = _table(name, "monitor", data.get("monitor", {}), {"region"})
-    monitor = (_region(name, "monitor.region", mon["region"], width, height)
-               if "region" in mon else (0.0, 0.0, width, height))
-
-    regions_raw = data.get("regions", {})
-    if not isinstance(regions_raw, Mapping):
-        raise _err(name, "regions", "expected a table of name = [x0, y0, x1, y1]")
-    regions = {str(k): _region(name, f"regions.{k}", v, width, height)
-               for k, v in regions_raw.items()}
-
-    program = data.get("program")
-    if program is not None and not isinstance(program, str):
-        raise _err(name, "program", f"expected a program name, got {program!r}")
-    if "program" in effects and program is None:
-        raise _err(name, "effects", "'program' needs a program name (key 'program')")
-    if program is not None:
-        from .programs import PROGRAMS
-        if program not in PROGRAMS:
-            raise _err(name, "program", f"unknown program {program!r}; known: {sorted(PROGRAMS)}")
-
-    flow = None
-    if "flow" in data:
-        fl = _table(name, "flow", data["flow"], {"inlets", "outlets"})
-        inlets = _stretches(name, "flow.inlets", fl.get("inlets", []), width, height)
-        outlets = _stretches(name, "flow.outlets", fl.get("outlets", []), width, height)
-        if not inlets or not outlets:
-            raise _err(name, "flow", "a flow needs at least one inlet and one outlet")
-        flow = FlowSpec(inlets, outlets)
-    if "flow" in effects and flow is None:
-        raise _err(name, "effects", "'flow' needs a [flow] table with inlets and outlets")
-
-    mix_at = tuple(_number(name, f"mix_at[{i}]", m, nonneg=True)
-                   for i, m in enumerate(_list(name, "mix_at", data.get("mix_at", []))))
-
-    out = _table(name, "outputs", data.get("outputs", {}), {"metrics_interval"})
-    metrics_interval = _number(name, "outputs.metrics_interval",
-                               out.get("metrics_interval", 1.0), positive=True)
-
-    return Scene(name=name, description=description, minutes=minutes, effects=effects,
-                 width=width, height=height, open_boundaries=tuple(opens), axis=axis,
-                 walls=tuple(walls), obstacles=tuple(obstacles), populations=tuple(pops),
-                 parameters=dict(params), monitor_region=monitor, program=program,
-                 metrics_interval=metrics_interval, flow=flow, mix_at=mix_at,
-                 regions=regions, source=data)
+def _domain(scene: str, raw: Any) -> tuple[float, float, float, tuple[OpenBoundary, ...]]:
+    """``(width, height, axis, open boundaries)`` of the ``domain`` table (lattice units;
+    the axis in degrees)."""
+    dom = _table(scene, "domain", raw, {"width", "height", "open", "axis"})
+    width = _number(scene, "domain.width", dom.get("width", 1000), lo=0, lo_open=True,
+                    unit="lattice units")
+    height = _number(scene, "domain.height", dom.get("height", 1000), lo=0, lo_open=True,
+                     unit="lattice units")
+    axis = _number(scene, "domain.axis", dom.get("axis", 0.0), unit="degrees")
+    opens = _stretches(scene, "domain.open", dom.get("open", []), width, height)
+    return width, height, axis, opens
 
 
 def _stretches(scene: str, where: str, raw: Any, width: float, height: float
@@ -387,41 +288,182 @@ def _stretches(scene: str, where: str, raw: Any, width: float, height: float
         if isinstance(o, str):
             o = {"side": o}
         o = _table(scene, at, o, {"side", "from", "to"})
-        side = o.get("side")
-        if side not in SIDES:
-            raise _err(scene, at, f"side {side!r} is not one of {list(SIDES)}")
+        side = _choice(scene, at + ".side", o.get("side"), SIDES)
         extent = height if side in ("left", "right") else width
-        lo = _number(scene, at + ".from", o.get("from", 0.0))
-        hi = _number(scene, at + ".to", o.get("to", extent))
+        lo = _number(scene, at + ".from", o.get("from", 0.0), unit="lattice units")
+        hi = _number(scene, at + ".to", o.get("to", extent), unit="lattice units")
         if not (0 <= lo < hi <= extent):
             raise _err(scene, at, f"expected 0 <= from < to <= {extent:g}, got {lo:g}, {hi:g}")
         out.append(OpenBoundary(side, lo, hi))
     return tuple(out)
 
 
-def _list(scene: str, where: str, v: Any) -> list[Any]:
-    if not isinstance(v, (list, tuple)):
-        raise _err(scene, where, f"expected a list, got {type(v).__name__}")
-    return list(v)
+def _walls(scene: str, raw: Any) -> tuple[Wall, ...]:
+    """Every wall segment: straight walls ``{a, b}`` and the segments of polylines."""
+    walls: list[Wall] = []
+    for i, w in enumerate(_list(scene, "walls", raw)):
+        where = f"walls[{i}]"
+        w = _table(scene, where, w, {"a", "b", "points", "radius"})
+        radius = _number(scene, where + ".radius", w.get("radius", 1.0), lo=0, lo_open=True,
+                         unit="lattice units")
+        if "points" in w:
+            if "a" in w or "b" in w:
+                raise _err(scene, where, "give either a and b, or points, not both")
+            pts = [_point(scene, f"{where}.points[{k}]", p)
+                   for k, p in enumerate(_list(scene, where + ".points", w["points"]))]
+            if len(pts) < 2:
+                raise _err(scene, where, "a polyline needs at least 2 points")
+        else:
+            if "a" not in w or "b" not in w:
+                raise _err(scene, where, "a wall needs a and b (or points)")
+            pts = [_point(scene, where + ".a", w["a"]), _point(scene, where + ".b", w["b"])]
+        for a, b in zip(pts[:-1], pts[1:], strict=True):
+            if math.dist(a, b) == 0:
+                raise _err(scene, where, f"zero-length wall segment at {list(a)}")
+            walls.append(Wall(a, b, radius))
+    return tuple(walls)
 
 
-def _parse_text(text: str, suffix: str, label: str) -> Mapping[str, Any]:
+def _obstacles(scene: str, raw: Any) -> tuple[Obstacle, ...]:
+    """The round columns ``{center, radius}``."""
+    obstacles = []
+    for i, o in enumerate(_list(scene, "obstacles", raw)):
+        where = f"obstacles[{i}]"
+        o = _table(scene, where, o, {"center", "radius"})
+        if "center" not in o or "radius" not in o:
+            raise _err(scene, where, "an obstacle needs center and radius")
+        obstacles.append(Obstacle(_point(scene, where + ".center", o["center"]),
+                                  _number(scene, where + ".radius", o["radius"], lo=0,
+                                          lo_open=True, unit="lattice units")))
+    return tuple(obstacles)
+
+
+_POPULATION_KEYS = {"strain", "role", "count", "region", "orientation", "placement",
+                    "elongation"}
+
+
+def _population(scene: str, where: str, raw: Any, width: float, height: float
+                ) -> Population:
+    """One initial population (see the module docstring)."""
+    p = _table(scene, where, raw, _POPULATION_KEYS)
+    role_name = _choice(scene, where + ".role", p.get("role", "recipient"), ROLE_NAMES)
+    count = p.get("count")
+    if count is not None:
+        count = integer(where + ".count", count, lo=0, unit="cells",
+                        context=f"scene {scene!r}", error=SceneError)
+    if "region" not in p:
+        raise _err(scene, where, "a population needs a region [x0, y0, x1, y1]")
+    region = _region(scene, where + ".region", p["region"], width, height)
+    orient = p.get("orientation", "random")
+    orientation = None if orient == "random" else _number(
+        scene, where + ".orientation", orient, unit="degrees, or 'random'")
+    placement = _choice(scene, where + ".placement", p.get("placement", "random"),
+                        PLACEMENTS)
+    elongation = _choice(scene, where + ".elongation", p.get("elongation", "birth"),
+                         ELONGATIONS)
+    return Population(str(p.get("strain", role_name)), ROLE_NAMES.index(role_name), count,
+                      region, orientation, placement, elongation)
+
+
+def _populations(scene: str, raw: Any, width: float, height: float
+                 ) -> tuple[Population, ...]:
+    """The initial populations: at least one."""
+    pops = tuple(_population(scene, f"populations[{i}]", p, width, height)
+                 for i, p in enumerate(_list(scene, "populations", raw)))
+    if not pops:
+        raise _err(scene, "populations", "a scene needs at least one population")
+    return pops
+
+
+def _parameters(scene: str, raw: Any) -> dict[str, Any]:
+    """The parameter overrides, checked by :meth:`Parameters.from_mapping`."""
+    if not isinstance(raw, Mapping):
+        raise _err(scene, "parameters", "expected a table of parameter overrides")
     try:
-        if suffix == ".toml":
-            return tomllib.loads(text)
-        if suffix in (".yaml", ".yml"):
-            data = yaml.safe_load(text)
-            return {} if data is None else data
-    except (tomllib.TOMLDecodeError, yaml.YAMLError) as e:
-        raise SceneError(f"scene file {label}: malformed {suffix[1:].upper()}: {e}") from None
-    raise SceneError(f"scene file {label}: unknown format {suffix!r} (use .toml, .yaml or .yml)")
+        Parameters.from_mapping(raw)
+    except ParameterError as e:
+        raise _err(scene, "parameters", str(e)) from None
+    return dict(raw)
 
 
+def _regions(scene: str, raw: Any, width: float, height: float
+             ) -> dict[str, tuple[float, float, float, float]]:
+    """The named rectangles of the ``regions`` table."""
+    if not isinstance(raw, Mapping):
+        raise _err(scene, "regions", "expected a table of name = [x0, y0, x1, y1]")
+    return {str(k): _region(scene, f"regions.{k}", v, width, height) for k, v in raw.items()}
+
+
+def _program(scene: str, program: Any, effects: frozenset[str]) -> str | None:
+    """The intracellular program's name (needed by the ``program`` effect)."""
+    if program is not None and not isinstance(program, str):
+        raise _err(scene, "program", f"expected a program name, got {program!r}")
+    if "program" in effects and program is None:
+        raise _err(scene, "effects", "'program' needs a program name (key 'program')")
+    if program is not None:
+        from .programs import PROGRAMS
+        if program not in PROGRAMS:
+            raise _err(scene, "program",
+                       f"unknown program {program!r}; known: {sorted(PROGRAMS)}")
+    return program
+
+
+def _flow(scene: str, data: Mapping[str, Any], effects: frozenset[str], width: float,
+          height: float) -> FlowSpec | None:
+    """The ``flow`` table's inlets and outlets (needed by the ``flow`` effect)."""
+    flow = None
+    if "flow" in data:
+        fl = _table(scene, "flow", data["flow"], {"inlets", "outlets"})
+        inlets = _stretches(scene, "flow.inlets", fl.get("inlets", []), width, height)
+        outlets = _stretches(scene, "flow.outlets", fl.get("outlets", []), width, height)
+        if not inlets or not outlets:
+            raise _err(scene, "flow", "a flow needs at least one inlet and one outlet")
+        flow = FlowSpec(inlets, outlets)
+    if "flow" in effects and flow is None:
+        raise _err(scene, "effects", "'flow' needs a [flow] table with inlets and outlets")
+    return flow
+
+
+def scene_from_mapping(data: Mapping[str, Any], name: str = "scene",
+                       variant: str | None = None) -> Scene:
+    """Validate a parsed scene mapping (optionally applying a variant)."""
+    name, data = _with_variant(data, name, variant)
+    description = str(data.get("description", ""))
+    minutes = _number(name, "minutes", data.get("minutes", 300), lo=0, lo_open=True,
+                      unit="simulated minutes")
+    effects = _effects(name, data.get("effects", list(EFFECTS[:3])))
+    width, height, axis, opens = _domain(name, data.get("domain", {}))
+    if "washout" in effects and not opens:
+        raise _err(name, "effects", "'washout' needs at least one open boundary in domain.open")
+    walls = _walls(name, data.get("walls", []))
+    obstacles = _obstacles(name, data.get("obstacles", []))
+    populations = _populations(name, data.get("populations", []), width, height)
+    parameters = _parameters(name, data.get("parameters", {}))
+    mon = _table(name, "monitor", data.get("monitor", {}), {"region"})
+    monitor = (_region(name, "monitor.region", mon["region"], width, height)
+               if "region" in mon else (0.0, 0.0, width, height))
+    regions = _regions(name, data.get("regions", {}), width, height)
+    program = _program(name, data.get("program"), effects)
+    flow = _flow(name, data, effects, width, height)
+    mix_at = tuple(_number(name, f"mix_at[{i}]", m, lo=0, unit="simulated minutes")
+                   for i, m in enumerate(_list(name, "mix_at", data.get("mix_at", []))))
+    out = _table(name, "outputs", data.get("outputs", {}), {"metrics_interval"})
+    metrics_interval = _number(name, "outputs.metrics_interval",
+                               out.get("metrics_interval", 1.0), lo=0, lo_open=True,
+                               unit="simulated minutes")
+    return Scene(name=name, description=description, minutes=minutes, effects=effects,
+                 width=width, height=height, open_boundaries=opens, axis=axis, walls=walls,
+                 obstacles=obstacles, populations=populations, parameters=parameters,
+                 monitor_region=monitor, program=program, metrics_interval=metrics_interval,
+                 flow=flow, mix_at=mix_at, regions=regions, source=data)
+
+
+# --------------------------------------------------------------------------
 def shipped_scenes() -> dict[str, Path]:
     """Shipped scene names mapped to their files."""
     root = resources.files("conjugation_env") / "scenes"
     return {Path(str(p)).stem: Path(str(p)) for p in root.iterdir()
-            if str(p).endswith((".toml", ".yaml", ".yml"))}
+            if str(p).endswith(tuple(SUFFIXES))}
 
 
 def load_scene(spec: str | Path) -> Scene:
@@ -439,11 +481,7 @@ def load_scene(spec: str | Path) -> Scene:
             raise SceneError(f"no scene {spec!r}: not a file, and not a shipped scene "
                              f"({', '.join(sorted(shipped))})")
         path = shipped[stem]
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise SceneError(f"scene file {path}: cannot be read: {e}") from None
-    data = _parse_text(text, path.suffix.lower(), str(path))
+    data = load_mapping(path, "scene file", SceneError)
     return scene_from_mapping(data, name=path.stem, variant=variant)
 
 
