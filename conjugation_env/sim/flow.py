@@ -77,14 +77,16 @@ import time
 from collections import OrderedDict
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import spsolve
 
+from ..checks import number
 from .io import atomic_path
-from .scene import OpenBoundary, Scene
+from .scene import SIDES, OpenBoundary, Scene
 
 __all__ = ["FlowField", "CACHE_ENV", "SOLVER_VERSION", "geometry_key"]
 
@@ -443,7 +445,7 @@ class FlowField:
         In memory, keyed by :func:`geometry_key` (a second call returns the
         same object); on disk under ``$CONJUGATION_ENV_CACHE`` when set.
         """
-        _check_spacing(spacing)
+        spacing = number("flow grid spacing", spacing, lo=0, lo_open=True, unit="lattice units")
         key = geometry_key(scene, spacing)
         with cls._lock:
             hit = cls._memory.get(key)
@@ -516,15 +518,8 @@ class FlowField:
         resolve an inlet (fewer than 4 cells across a fluid stretch of it).
         """
         t0 = time.perf_counter()
-        _check_spacing(spacing)
-        return _Solver(scene, float(spacing), float(mean_inlet_speed)).run(cls, t0)
-
-
-def _check_spacing(spacing: float) -> None:
-    if isinstance(spacing, bool) or not isinstance(spacing, (int, float, np.floating)) or not (
-            math.isfinite(spacing) and spacing > 0):
-        raise ValueError(f"flow grid spacing={spacing!r}: expected a finite number > 0 "
-                         "(lattice units)")
+        spacing = number("flow grid spacing", spacing, lo=0, lo_open=True, unit="lattice units")
+        return _Solver(scene, spacing, float(mean_inlet_speed)).run(cls, t0)
 
 
 def _cache_path(key: str) -> Path | None:
@@ -535,8 +530,95 @@ def _cache_path(key: str) -> Path | None:
 
 
 # --------------------------------------------------------------------------
+class _System:
+    """The sparse saddle-point system ``[A G; D 0] x = rhs`` as triplets (row, column,
+    value; duplicates are summed) and its right-hand side."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.rows: list[np.ndarray] = []
+        self.cols: list[np.ndarray] = []
+        self.vals: list[np.ndarray] = []
+        self.rhs = np.zeros(n)
+
+    def add(self, rows: np.ndarray, cols: np.ndarray, vals: np.ndarray) -> None:
+        """Add ``vals`` at (``rows``, ``cols``)."""
+        self.rows.append(rows)
+        self.cols.append(cols)
+        self.vals.append(vals)
+
+    def solve(self) -> np.ndarray:
+        """The solution (direct sparse solve, SuperLU); refuses a singular system."""
+        n = self.n
+        A = sp.csc_matrix((np.concatenate(self.vals),
+                           (np.concatenate(self.rows), np.concatenate(self.cols))),
+                          shape=(n, n))
+        sol = spsolve(A, self.rhs) if n else np.zeros(0)
+        if not np.all(np.isfinite(sol)):
+            raise ValueError("the flow solve failed (singular system): check the geometry")
+        return sol
+
+
+class _Nodes(NamedTuple):
+    """The unknown nodes of one velocity family (``"u"`` or ``"v"``): grid indices,
+    positions ``P`` (lattice units), signed distances ``phiP`` and the family's arrays."""
+
+    fam: str
+    ii: np.ndarray
+    jj: np.ndarray
+    P: np.ndarray
+    phiP: np.ndarray
+    idx: np.ndarray
+    known: np.ndarray
+    near: np.ndarray
+
+
+class _Link(NamedTuple):
+    """Per node, its neighbour along one link: ``kind`` (Dirichlet, coupled unknown or
+    Neumann), ``theta`` (distance to a wall along the link, fraction of a cell), ``col``
+    (the coupled unknown) and ``val`` (the known value)."""
+
+    kind: np.ndarray
+    theta: np.ndarray
+    col: np.ndarray
+    val: np.ndarray
+
+
+class _Ghosts:
+    """Interpolation ghosts collected while assembling: ghost = factor * u of a row."""
+
+    def __init__(self) -> None:
+        self.pad: list[np.ndarray] = []
+        self.node: list[np.ndarray] = []
+        self.fac: list[np.ndarray] = []
+
+    def add(self, pad: np.ndarray, node: np.ndarray, fac: np.ndarray) -> None:
+        """Ghosts at padded flat indices ``pad``, from the fluid nodes ``node`` (positions
+        in the family's node list) times ``fac``."""
+        self.pad.append(pad)
+        self.node.append(node)
+        self.fac.append(fac)
+
+    def arrays(self, row: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(padded flat index, row of the fluid node, factor), in the order collected."""
+        if self.pad:
+            return (np.concatenate(self.pad), row[np.concatenate(self.node)],
+                    np.concatenate(self.fac))
+        return (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), np.zeros(0))
+
+
+# --------------------------------------------------------------------------
 class _Solver:
-    """Assembles and solves the MAC saddle-point system for one scene."""
+    """Assembles and solves the MAC saddle-point system for one scene.
+
+    :meth:`run` takes the steps in order; each step leaves its arrays on the
+    solver for the next ones (indexed ``[i, j]``, x first): ``fluid_c`` (cells
+    whose centre is fluid), ``open_u``/``open_v`` (faces whose velocity is an
+    unknown), ``ub``/``vb`` (prescribed face velocities: the inlet profiles),
+    ``active`` (cells connected to an outlet), ``near_u``/``near_v`` (velocity
+    nodes touching an active cell) and ``iu``/``iv``/``ip`` (the unknowns'
+    numbers, -1 where none).
+    """
 
     def __init__(self, scene: Scene, spacing: float, speed: float) -> None:
         if scene.flow is None:
@@ -567,73 +649,120 @@ class _Solver:
         return np.stack([(i + ox) * self.hx, (j + oy) * self.hy], axis=-1).reshape(-1, 2)
 
     def run(self, cls: type[FlowField], t0: float) -> FlowField:
-        nx, ny, hx, hy, S = self.nx, self.ny, self.hx, self.hy, self.solid
-        ic, jc = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
-        pc = self._pos("c", ic, jc)
-        phic = S.phi(pc).reshape(nx, ny)
-        fluid_c = phic > 0
+        """Solve and wrap the result; ``t0`` (``time.perf_counter``) starts the clock.
 
-        # ---- faces: open (unknown) / prescribed -------------------------------
-        # u faces (nx+1, ny), v faces (nx, ny+1)
-        open_u = np.zeros((nx + 1, ny), dtype=bool)
-        open_v = np.zeros((nx, ny + 1), dtype=bool)
-        ub = np.zeros((nx + 1, ny))
-        vb = np.zeros((nx, ny + 1))
-        # interior faces: both centres fluid and nothing solid between them
+        The steps: classify the cells (fluid or solid) and the faces (open
+        between fluid cells; prescribed on the sides: the inlet profiles, 0 on
+        walls), keep the cells connected to an outlet (the rest is stagnant),
+        number the unknowns, assemble momentum, pressure gradient and
+        continuity rows, solve, and extend the solution through the walls for
+        interpolation.
+        """
+        self._cells()
+        self._interior_faces()
+        self._side_faces()
+        self._active_cells()
+        self._close_stagnant_faces()
+        system = self._number_unknowns()
+        ghosts = {fam: self._momentum(fam, idx, known, near, system)
+                  for fam, idx, known, near in (("u", self.iu, self.ub, self.near_u),
+                                                ("v", self.iv, self.vb, self.near_v))}
+        self._pressure_gradient(system)
+        self._continuity(system)
+        return self._field(cls, t0, system.solve(), ghosts)
+
+    # --- the steps of run, in order ------------------------------------
+    def _cells(self) -> None:
+        """Cell centres ``pc`` (nx*ny, 2) and which of them lie in fluid (``fluid_c``)."""
+        nx, ny = self.nx, self.ny
+        ic, jc = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+        self.pc = self._pos("c", ic, jc)
+        self.fluid_c = self.solid.phi(self.pc).reshape(nx, ny) > 0
+
+    def _interior_faces(self) -> None:
+        """Open interior faces: both centres fluid and nothing solid between them.
+
+        Sets ``open_u`` (nx+1, ny) and ``open_v`` (nx, ny+1) (the side faces
+        closed for now) and the prescribed face velocities ``ub``, ``vb`` (0).
+        """
+        nx, ny, fluid_c = self.nx, self.ny, self.fluid_c
+        self.open_u = np.zeros((nx + 1, ny), dtype=bool)
+        self.open_v = np.zeros((nx, ny + 1), dtype=bool)
+        self.ub = np.zeros((nx + 1, ny))
+        self.vb = np.zeros((nx, ny + 1))
+        centres = self.pc.reshape(nx, ny, 2)
         for fam in "uv":
             if fam == "u":
-                a = pc.reshape(nx, ny, 2)[:-1].reshape(-1, 2)
-                b = pc.reshape(nx, ny, 2)[1:].reshape(-1, 2)
+                a = centres[:-1].reshape(-1, 2)
+                b = centres[1:].reshape(-1, 2)
                 both = (fluid_c[:-1] & fluid_c[1:]).ravel()
             else:
-                a = pc.reshape(nx, ny, 2)[:, :-1].reshape(-1, 2)
-                b = pc.reshape(nx, ny, 2)[:, 1:].reshape(-1, 2)
+                a = centres[:, :-1].reshape(-1, 2)
+                b = centres[:, 1:].reshape(-1, 2)
                 both = (fluid_c[:, :-1] & fluid_c[:, 1:]).ravel()
             ok = both.copy()
             idx = np.flatnonzero(both)
-            ok[idx] = ~np.isfinite(S.first_crossing(a[idx], b[idx]))
+            ok[idx] = ~np.isfinite(self.solid.first_crossing(a[idx], b[idx]))
             if fam == "u":
-                open_u[1:-1] = ok.reshape(nx - 1, ny)
+                self.open_u[1:-1] = ok.reshape(nx - 1, ny)
             else:
-                open_v[:, 1:-1] = ok.reshape(nx, ny - 1)
+                self.open_v[:, 1:-1] = ok.reshape(nx, ny - 1)
 
-        # side faces: inlets (prescribed profile), outlets (unknown), walls (0)
+    def _side_faces(self) -> None:
+        """The window's side faces: outlets open (unknown), inlets the prescribed
+        parabolic profile (into ``ub``/``vb``), walls 0.  Refuses blocked inlets
+        and outlets and inlets too narrow for the grid."""
         inlet_flux_total = 0.0
-        for side in ("left", "right", "bottom", "top"):
+        for side in SIDES:
             inl = [b for b in self.flow.inlets if b.side == side]
             out = [b for b in self.flow.outlets if b.side == side]
             if not inl and not out:
                 continue
             s, face_pos, cell_pos, cells = self._side(side)
-            reach = ~np.isfinite(S.first_crossing(cell_pos, face_pos)) & fluid_c.ravel()[cells]
+            reach = ~np.isfinite(self.solid.first_crossing(cell_pos, face_pos)) & (
+                self.fluid_c.ravel()[cells])
             if out:
-                in_out = _in_stretches(s, out)
-                self._set_side(side, open_u, open_v, in_out & reach)
+                self._set_side(side, self.open_u, self.open_v, _in_stretches(s, out) & reach)
                 for b in out:
-                    if not _fluid_intervals(S, side, b.lo, b.hi, self.W, self.H, self.spacing):
+                    if not self._fluid_stretches(b):
                         raise ValueError(f"outlet {_name(b)} is completely blocked by solid")
             vals = np.zeros(len(s))
             for b in inl:
-                ivs = _fluid_intervals(S, side, b.lo, b.hi, self.W, self.H, self.spacing)
-                if not ivs:
-                    raise ValueError(f"inlet {_name(b)} is completely blocked by solid")
-                for lo, hi in ivs:
-                    m = (s > lo) & (s < hi)
-                    n_res = int((m & reach).sum())
-                    if n_res < _MIN_INLET_CELLS:
-                        raise ValueError(
-                            f"flow grid spacing={self.spacing:g} is too coarse for inlet "
-                            f"{_name(b)}: its fluid stretch [{lo:g}, {hi:g}] (width "
-                            f"{hi - lo:g}) spans only {n_res} grid cell(s), at least "
-                            f"{_MIN_INLET_CELLS} needed; use a spacing <= {(hi - lo) / 5:.3g}")
-                    vals[m] = 6.0 * (s[m] - lo) * (hi - s[m]) / (hi - lo) ** 2
+                self._inlet_profile(b, s, reach, vals)
             vals *= reach * self.speed * _SIDE_DIR[side][1]
             inlet_flux_total += abs(vals).sum()
-            self._set_side(side, ub, vb, vals)
+            self._set_side(side, self.ub, self.vb, vals)
         if inlet_flux_total == 0.0 and self.speed != 0.0:
             raise ValueError("no inlet reaches the fluid: the inlets are blocked by solid")
 
-        # ---- connectivity: cells reachable from an outlet ---------------------
+    def _fluid_stretches(self, b: OpenBoundary) -> list[tuple[float, float]]:
+        """The fluid stretches ``[a, b]`` of an inlet or outlet (lattice units along its side)."""
+        return _fluid_intervals(self.solid, b.side, b.lo, b.hi, self.W, self.H, self.spacing)
+
+    def _inlet_profile(self, b: OpenBoundary, s: np.ndarray, reach: np.ndarray,
+                       vals: np.ndarray) -> None:
+        """Write inlet ``b``'s unit-mean parabola over each of its fluid stretches into
+        ``vals`` (at the side's face coordinates ``s``)."""
+        ivs = self._fluid_stretches(b)
+        if not ivs:
+            raise ValueError(f"inlet {_name(b)} is completely blocked by solid")
+        for lo, hi in ivs:
+            m = (s > lo) & (s < hi)
+            n_res = int((m & reach).sum())
+            if n_res < _MIN_INLET_CELLS:
+                raise ValueError(
+                    f"flow grid spacing={self.spacing:g} is too coarse for inlet "
+                    f"{_name(b)}: its fluid stretch [{lo:g}, {hi:g}] (width "
+                    f"{hi - lo:g}) spans only {n_res} grid cell(s), at least "
+                    f"{_MIN_INLET_CELLS} needed; use a spacing <= {(hi - lo) / 5:.3g}")
+            vals[m] = 6.0 * (s[m] - lo) * (hi - s[m]) / (hi - lo) ** 2
+
+    def _active_cells(self) -> None:
+        """``active`` (nx, ny): fluid cells connected to an outlet through open faces.
+
+        Refuses an inlet whose cells are not connected to any outlet.
+        """
+        nx, ny, open_u, open_v = self.nx, self.ny, self.open_u, self.open_v
         ncell = nx * ny
         cid = np.arange(ncell).reshape(nx, ny)
         rows = [cid[:-1][open_u[1:-1]], cid[:, :-1][open_v[:, 1:-1]]]
@@ -645,49 +774,54 @@ class _Solver:
         r, c = np.concatenate(rows), np.concatenate(cols)
         graph = sp.coo_matrix((np.ones(len(r)), (r, c)), shape=(ncell + 1, ncell + 1))
         _, label = connected_components(graph, directed=False)
-        active = (label[:ncell] == label[ncell]).reshape(nx, ny) & fluid_c
+        active = (label[:ncell] == label[ncell]).reshape(nx, ny) & self.fluid_c
         if len(out_cells) == 0:
             active[:] = False
         fed = np.zeros((nx, ny), dtype=bool)
-        fed[0] |= ub[0] != 0
-        fed[-1] |= ub[-1] != 0
-        fed[:, 0] |= vb[:, 0] != 0
-        fed[:, -1] |= vb[:, -1] != 0
+        fed[0] |= self.ub[0] != 0
+        fed[-1] |= self.ub[-1] != 0
+        fed[:, 0] |= self.vb[:, 0] != 0
+        fed[:, -1] |= self.vb[:, -1] != 0
         if (fed & ~active).any():
             raise ValueError("an inlet is not connected to any outlet through the fluid "
                              "(walls or obstacles close the way)")
-        # close the faces of stagnant pockets
+        self.active = active
+
+    def _close_stagnant_faces(self) -> None:
+        """Close the faces of stagnant pockets; ``near_u``/``near_v``: the velocity nodes
+        touching an active cell."""
+        nx, ny, active = self.nx, self.ny, self.active
         act_pad_x = np.zeros((nx + 2, ny), dtype=bool)
         act_pad_x[1:-1] = active
-        open_u &= act_pad_x[:-1] | act_pad_x[1:]
-        open_u[1:-1] &= active[:-1] & active[1:]
+        self.open_u &= act_pad_x[:-1] | act_pad_x[1:]
+        self.open_u[1:-1] &= active[:-1] & active[1:]
         act_pad_y = np.zeros((nx, ny + 2), dtype=bool)
         act_pad_y[:, 1:-1] = active
-        open_v &= act_pad_y[:, :-1] | act_pad_y[:, 1:]
-        open_v[:, 1:-1] &= active[:, :-1] & active[:, 1:]
+        self.open_v &= act_pad_y[:, :-1] | act_pad_y[:, 1:]
+        self.open_v[:, 1:-1] &= active[:, :-1] & active[:, 1:]
+        self.near_u = act_pad_x[:-1] | act_pad_x[1:]
+        self.near_v = act_pad_y[:, :-1] | act_pad_y[:, 1:]
 
-        # ---- numbering ---------------------------------------------------------
-        nu, nv, npr = int(open_u.sum()), int(open_v.sum()), int(active.sum())
-        iu = np.full((nx + 1, ny), -1)
-        iu[open_u] = np.arange(nu)
-        iv = np.full((nx, ny + 1), -1)
-        iv[open_v] = nu + np.arange(nv)
-        ip = np.full((nx, ny), -1)
-        ip[active] = nu + nv + np.arange(npr)
-        N = nu + nv + npr
+    def _number_unknowns(self) -> _System:
+        """Number the unknowns (open u faces, open v faces, active cells' pressures):
+        ``iu``, ``iv``, ``ip`` (-1 where not an unknown); an empty system of that size."""
+        nx, ny = self.nx, self.ny
+        self.nu, self.nv = int(self.open_u.sum()), int(self.open_v.sum())
+        npr = int(self.active.sum())
+        self.iu = np.full((nx + 1, ny), -1)
+        self.iu[self.open_u] = np.arange(self.nu)
+        self.iv = np.full((nx, ny + 1), -1)
+        self.iv[self.open_v] = self.nu + np.arange(self.nv)
+        self.ip = np.full((nx, ny), -1)
+        self.ip[self.active] = self.nu + self.nv + np.arange(npr)
+        return _System(self.nu + self.nv + npr)
 
-        R: list[np.ndarray] = []
-        C: list[np.ndarray] = []
-        V: list[np.ndarray] = []
-        rhs = np.zeros(N)
-        ghosts = {}
-        near_u = act_pad_x[:-1] | act_pad_x[1:]  # u nodes touching an active cell
-        near_v = act_pad_y[:, :-1] | act_pad_y[:, 1:]
-        for fam, idx, known, near in (("u", iu, ub, near_u), ("v", iv, vb, near_v)):
-            ghosts[fam] = self._momentum(fam, idx, known, near, R, C, V, rhs)
+    def _pressure_gradient(self, system: _System) -> None:
+        """The pressure-gradient columns of the momentum rows (scaled by hx*hy like the
+        viscous part)."""
+        nx, ny, hx, hy, ip = self.nx, self.ny, self.hx, self.hy, self.ip
         scale = hx * hy
-        # pressure gradient (rows scaled by hx*hy like the viscous part)
-        for fam, idx in (("u", iu), ("v", iv)):
+        for fam, idx in (("u", self.iu), ("v", self.iv)):
             ii, jj = np.nonzero(idx >= 0)
             row = idx[ii, jj]
             h = hx if fam == "u" else hy
@@ -698,41 +832,40 @@ class _Solver:
                 pi = np.full(len(row), -1)
                 pi[ok] = ip[ci[ok], cj[ok]]
                 ok &= pi >= 0
-                R.append(row[ok])
-                C.append(pi[ok])
-                V.append(np.full(ok.sum(), sign * scale / h))
-        # continuity: net outflow of each active cell (rows scaled by h)
-        ai, aj = np.nonzero(active)
-        prow = ip[ai, aj]
-        hs = math.sqrt(hx * hy)
-        for fam, idx, known, h in (("u", iu, ub, hx), ("v", iv, vb, hy)):
+                system.add(row[ok], pi[ok], np.full(ok.sum(), sign * scale / h))
+
+    def _continuity(self, system: _System) -> None:
+        """The continuity rows: net outflow of each active cell (scaled by h); the
+        prescribed faces' flux goes to the right-hand side."""
+        ai, aj = np.nonzero(self.active)
+        prow = self.ip[ai, aj]
+        hs = math.sqrt(self.hx * self.hy)
+        for fam, idx, known, h in (("u", self.iu, self.ub, self.hx),
+                                   ("v", self.iv, self.vb, self.hy)):
             for shift, sign in ((1, 1.0), (0, -1.0)):
                 fi = ai + shift if fam == "u" else ai
                 fj = aj + shift if fam == "v" else aj
                 col = idx[fi, fj]
                 unk = col >= 0
-                R.append(prow[unk])
-                C.append(col[unk])
-                V.append(np.full(unk.sum(), sign * hs / h))
-                np.add.at(rhs, prow[~unk], -sign * hs / h * known[fi[~unk], fj[~unk]])
-        A = sp.csc_matrix((np.concatenate(V), (np.concatenate(R), np.concatenate(C))),
-                          shape=(N, N))
-        sol = spsolve(A, rhs) if N else np.zeros(0)
-        if not np.all(np.isfinite(sol)):
-            raise ValueError("the flow solve failed (singular system): check the geometry")
+                system.add(prow[unk], col[unk], np.full(unk.sum(), sign * hs / h))
+                np.add.at(system.rhs, prow[~unk], -sign * hs / h * known[fi[~unk], fj[~unk]])
 
-        u = ub.copy()
-        u[open_u] = sol[:nu]
-        v = vb.copy()
-        v[open_v] = sol[nu:nu + nv]
-        p = np.full((nx, ny), np.nan)
-        p[active] = sol[nu + nv:]
-        u_pad = self._pad("u", self._extend("u", u, iu, near_u), ghosts["u"], sol)
-        v_pad = self._pad("v", self._extend("v", v, iv, near_v), ghosts["v"], sol)
-        phi_map = self._phi_map()
-        return cls(width=self.W, height=self.H, spacing=self.spacing, nx=nx, ny=ny, u_faces=u,
-                   v_faces=v, pressure=p, active=active, solid_cells=~fluid_c, u_pad=u_pad,
-                   v_pad=v_pad, phi_map=phi_map, key=geometry_key(self.scene, self.spacing),
+    def _field(self, cls: type[FlowField], t0: float, sol: np.ndarray,
+               ghosts: dict[str, tuple]) -> FlowField:
+        """The solved face velocities and pressures, their interpolation arrays, wrapped."""
+        nu, nv = self.nu, self.nv
+        u = self.ub.copy()
+        u[self.open_u] = sol[:nu]
+        v = self.vb.copy()
+        v[self.open_v] = sol[nu:nu + nv]
+        p = np.full((self.nx, self.ny), np.nan)
+        p[self.active] = sol[nu + nv:]
+        u_pad = self._pad("u", self._extend("u", u, self.iu, self.near_u), ghosts["u"], sol)
+        v_pad = self._pad("v", self._extend("v", v, self.iv, self.near_v), ghosts["v"], sol)
+        return cls(width=self.W, height=self.H, spacing=self.spacing, nx=self.nx, ny=self.ny,
+                   u_faces=u, v_faces=v, pressure=p, active=self.active,
+                   solid_cells=~self.fluid_c, u_pad=u_pad, v_pad=v_pad,
+                   phi_map=self._phi_map(), key=geometry_key(self.scene, self.spacing),
                    solve_seconds=time.perf_counter() - t0)
 
     # ------------------------------------------------------------------
@@ -768,120 +901,121 @@ class _Solver:
             a_v[:, -1] = vals
 
     def _momentum(self, fam: str, idx: np.ndarray, known: np.ndarray, near: np.ndarray,
-                  R: list, C: list, V: list, rhs: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  system: _System) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Viscous rows ``-lap(u) * hx*hy`` of one velocity family (Shortley-Weller).
 
-        Returns the interpolation ghosts it determines (rows beyond the window's
-        sides, stagnant nodes across a wall) as (padded flat index, row of the
-        fluid node, factor): ghost = factor * u_P.
+        ``idx``: the family's unknown numbers (-1: not an unknown), ``known``: its
+        prescribed values, ``near``: its nodes touching an active cell.  Returns
+        the interpolation ghosts it determines (rows beyond the window's sides,
+        stagnant nodes across a wall) as (padded flat index, row of the fluid
+        node, factor): ghost = factor * u_P.
         """
-        S = self.solid
-        NX, NY = idx.shape
         ii, jj = np.nonzero(idx >= 0)
-        row = idx[ii, jj]
-        n = len(row)
         P = self._pos(fam, ii, jj)
-        phiP = S.phi(P)
-        normal_axis = 0 if fam == "u" else 1
-        g_pad, g_row, g_fac = [], [], []
-        diag = np.zeros(n)
-        scale = self.hx * self.hy
+        nodes = _Nodes(fam, ii, jj, P, self.solid.phi(P), idx, known, near)
+        row = idx[ii, jj]
+        ghosts = _Ghosts()
+        diag = np.zeros(len(row))
         for axis in (0, 1):
-            h = self.hx if axis == 0 else self.hy
-            kinds, thetas, cols, vals = [], [], [], []
-            for step in (-1, +1):
-                qi, qj = (ii + step, jj) if axis == 0 else (ii, jj + step)
-                Q = P.copy()
-                Q[:, axis] += step * h
-                kind = np.full(n, _DIRICHLET)
-                theta = np.ones(n)
-                col = np.full(n, -1)
-                val = np.zeros(n)
-                lim = NX if axis == 0 else NY
-                qa = qi if axis == 0 else qj
-                beyond = (qa < 0) | (qa >= lim)
-                inside = ~beyond
-                # neighbour beyond the window
-                if beyond.any():
-                    b = np.flatnonzero(beyond)
-                    if axis == normal_axis:
-                        # only outlet face nodes have their normal neighbour outside
-                        kind[b] = _NEUMANN
-                    else:
-                        side = ("left" if step < 0 else "right") if axis == 0 else (
-                            "bottom" if step < 0 else "top")
-                        s = P[b, 1 - axis]
-                        outl = _in_stretches(s, [o for o in self.flow.outlets if o.side == side])
-                        kind[b[outl]] = _NEUMANN
-                        d = b[~outl]
-                        t = S.first_crossing(P[d], Q[d], 0.5, phiP[d])
-                        theta[d] = np.minimum(t, 0.5)
-                        gi, gj = self._pad_index(fam, qi[b], qj[b])
-                        fac = np.where(outl, 1.0, -(1 - np.maximum(theta[b], _THETA_GHOST))
-                                       / np.maximum(theta[b], _THETA_GHOST))
-                        g_pad.append(self._pad_flat(fam, gi, gj))
-                        g_row.append(np.flatnonzero(beyond))
-                        g_fac.append(fac)
-                if inside.any():
-                    d = np.flatnonzero(inside)
-                    t = S.first_crossing(P[d], Q[d], 1.0, phiP[d])
-                    cross = t < 1.0
-                    qidx = idx[qi[d], qj[d]]
-                    # node beyond a surface: no-slip at the surface
-                    dc = d[cross]
-                    theta[dc] = t[cross]
-                    # interpolation ghost for a stagnant fluid node across a wall: the
-                    # linear extension of this side's field through the surface (solid
-                    # and closed nodes get theirs from _extend)
-                    q_i, q_j = qi[d], qj[d]
-                    lim_n = NX - 1 if fam == "u" else NY - 1
-                    qn = q_i if fam == "u" else q_j
-                    ok = (idx[q_i, q_j] < 0) & (qn > 0) & (qn < lim_n) & cross
-                    ok &= ~near[q_i, q_j] & (S.phi(Q[d]) > 0)
-                    th = np.maximum(np.where(cross, t, 1.0), _THETA_GHOST)
-                    gi, gj = self._pad_index(fam, q_i[ok], q_j[ok])
-                    g_pad.append(self._pad_flat(fam, gi, gj))
-                    g_row.append(d[ok])
-                    g_fac.append((-(1 - th) / th)[ok])
-                    # regular neighbour: unknown or prescribed
-                    dr = d[~cross]
-                    qr = qidx[~cross]
-                    unk = qr >= 0
-                    kind[dr[unk]] = _COUPLE
-                    col[dr[unk]] = qr[unk]
-                    val[dr[~unk]] = known[qi[dr[~unk]], qj[dr[~unk]]]
-                kinds.append(kind)
-                thetas.append(np.maximum(theta, _THETA_MIN))
-                cols.append(col)
-                vals.append(val)
-            # Shortley-Weller second difference along this axis
-            tm, tp = thetas
-            nm, np_ = kinds[0] == _NEUMANN, kinds[1] == _NEUMANN
-            tm = np.where(nm, 1.0, tm)
-            tp = np.where(np_, 1.0, tp)
-            cm = 2.0 / (h * h * tm * (tm + tp)) * scale
-            cp = 2.0 / (h * h * tp * (tm + tp)) * scale
-            cP = 2.0 / (h * h * tm * tp) * scale
-            both_neumann = nm & np_
-            cm[both_neumann] = cp[both_neumann] = cP[both_neumann] = 0.0
-            diag += cP
-            for kind, coef, col, val in ((kinds[0], cm, cols[0], vals[0]),
-                                         (kinds[1], cp, cols[1], vals[1])):
-                neu = kind == _NEUMANN
-                diag[neu] -= coef[neu]  # ghost = u_P
-                cpl = kind == _COUPLE
-                R.append(row[cpl])
-                C.append(col[cpl])
-                V.append(-coef[cpl])
-                dir_ = kind == _DIRICHLET
-                np.add.at(rhs, row[dir_], coef[dir_] * val[dir_])
-        R.append(row)
-        C.append(row)
-        V.append(diag)
-        if g_pad:
-            return (np.concatenate(g_pad), row[np.concatenate(g_row)], np.concatenate(g_fac))
-        return (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), np.zeros(0))
+            links = [self._link(nodes, axis, step, ghosts) for step in (-1, +1)]
+            self._second_difference(self.hx if axis == 0 else self.hy, links, row, diag,
+                                    system)
+        system.add(row, row, diag)
+        return ghosts.arrays(row)
+
+    def _link(self, nodes: _Nodes, axis: int, step: int, ghosts: _Ghosts) -> _Link:
+        """Each node's neighbour one step along ``axis``: how the stencil treats it
+        (an unknown to couple, a known or no-slip value, or a mirror at an outlet)
+        and the wall distance ``theta`` along the link (fraction of a cell)."""
+        n = len(nodes.P)
+        qi, qj = (nodes.ii + step, nodes.jj) if axis == 0 else (nodes.ii, nodes.jj + step)
+        Q = nodes.P.copy()
+        Q[:, axis] += step * (self.hx if axis == 0 else self.hy)
+        link = _Link(np.full(n, _DIRICHLET), np.ones(n), np.full(n, -1), np.zeros(n))
+        qa = qi if axis == 0 else qj
+        beyond = (qa < 0) | (qa >= nodes.idx.shape[axis])
+        inside = ~beyond
+        if beyond.any():
+            self._beyond_window(nodes, axis, step, qi, qj, Q, np.flatnonzero(beyond), link,
+                                ghosts)
+        if inside.any():
+            self._across_link(nodes, qi, qj, Q, np.flatnonzero(inside), link, ghosts)
+        return link._replace(theta=np.maximum(link.theta, _THETA_MIN))
+
+    def _beyond_window(self, nodes: _Nodes, axis: int, step: int, qi: np.ndarray,
+                       qj: np.ndarray, Q: np.ndarray, b: np.ndarray, link: _Link,
+                       ghosts: _Ghosts) -> None:
+        """Neighbours ``b`` beyond the window: a mirror (zero gradient) at an outlet,
+        no-slip at the closed side; their interpolation ghosts."""
+        if axis == (0 if nodes.fam == "u" else 1):
+            # only outlet face nodes have their normal neighbour outside
+            link.kind[b] = _NEUMANN
+            return
+        side = ("left" if step < 0 else "right") if axis == 0 else (
+            "bottom" if step < 0 else "top")
+        s = nodes.P[b, 1 - axis]
+        outl = _in_stretches(s, [o for o in self.flow.outlets if o.side == side])
+        link.kind[b[outl]] = _NEUMANN
+        d = b[~outl]
+        t = self.solid.first_crossing(nodes.P[d], Q[d], 0.5, nodes.phiP[d])
+        link.theta[d] = np.minimum(t, 0.5)
+        gi, gj = self._pad_index(nodes.fam, qi[b], qj[b])
+        fac = np.where(outl, 1.0, -(1 - np.maximum(link.theta[b], _THETA_GHOST))
+                       / np.maximum(link.theta[b], _THETA_GHOST))
+        ghosts.add(self._pad_flat(nodes.fam, gi, gj), b, fac)
+
+    def _across_link(self, nodes: _Nodes, qi: np.ndarray, qj: np.ndarray, Q: np.ndarray,
+                     d: np.ndarray, link: _Link, ghosts: _Ghosts) -> None:
+        """Neighbours ``d`` inside the window: across a solid surface no-slip at the
+        surface (and a ghost for a stagnant fluid node beyond it), else the neighbour
+        itself, an unknown or a prescribed value."""
+        fam, idx = nodes.fam, nodes.idx
+        t = self.solid.first_crossing(nodes.P[d], Q[d], 1.0, nodes.phiP[d])
+        cross = t < 1.0
+        qidx = idx[qi[d], qj[d]]
+        # node beyond a surface: no-slip at the surface
+        link.theta[d[cross]] = t[cross]
+        # interpolation ghost for a stagnant fluid node across a wall: the linear
+        # extension of this side's field through the surface (solid and closed nodes
+        # get theirs from _extend)
+        q_i, q_j = qi[d], qj[d]
+        lim_n = idx.shape[0] - 1 if fam == "u" else idx.shape[1] - 1
+        qn = q_i if fam == "u" else q_j
+        ok = (idx[q_i, q_j] < 0) & (qn > 0) & (qn < lim_n) & cross
+        ok &= ~nodes.near[q_i, q_j] & (self.solid.phi(Q[d]) > 0)
+        th = np.maximum(np.where(cross, t, 1.0), _THETA_GHOST)
+        gi, gj = self._pad_index(fam, q_i[ok], q_j[ok])
+        ghosts.add(self._pad_flat(fam, gi, gj), d[ok], (-(1 - th) / th)[ok])
+        # regular neighbour: unknown or prescribed
+        dr = d[~cross]
+        qr = qidx[~cross]
+        unk = qr >= 0
+        link.kind[dr[unk]] = _COUPLE
+        link.col[dr[unk]] = qr[unk]
+        link.val[dr[~unk]] = nodes.known[qi[dr[~unk]], qj[dr[~unk]]]
+
+    def _second_difference(self, h: float, links: list[_Link], row: np.ndarray,
+                           diag: np.ndarray, system: _System) -> None:
+        """The Shortley-Weller second difference along one axis (cell size ``h``) from
+        the two links: diagonal into ``diag``, couplings and known values into ``system``."""
+        scale = self.hx * self.hy
+        tm, tp = links[0].theta, links[1].theta
+        nm, np_ = links[0].kind == _NEUMANN, links[1].kind == _NEUMANN
+        tm = np.where(nm, 1.0, tm)
+        tp = np.where(np_, 1.0, tp)
+        cm = 2.0 / (h * h * tm * (tm + tp)) * scale
+        cp = 2.0 / (h * h * tp * (tm + tp)) * scale
+        cP = 2.0 / (h * h * tm * tp) * scale
+        both_neumann = nm & np_
+        cm[both_neumann] = cp[both_neumann] = cP[both_neumann] = 0.0
+        diag += cP
+        for link, coef in ((links[0], cm), (links[1], cp)):
+            neu = link.kind == _NEUMANN
+            diag[neu] -= coef[neu]  # ghost = u_P
+            cpl = link.kind == _COUPLE
+            system.add(row[cpl], link.col[cpl], -coef[cpl])
+            dir_ = link.kind == _DIRICHLET
+            np.add.at(system.rhs, row[dir_], coef[dir_] * link.val[dir_])
 
     def _pad_index(self, fam: str, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Node (i, j) of a family -> index in its padded interpolation array."""
