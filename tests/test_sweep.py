@@ -139,8 +139,8 @@ def test_rows_hold_inputs_and_final_metrics(tmp_path):
             assert r[k] != "", k
     # the row's metrics are those of the same simulation run directly
     run = spec.runs[5]
-    direct = simulate(spec.scenes[run.scene], spec.parameters[run.key], run.seed,
-                      run.minutes, run.mix_at)
+    assert spec.run_spec(run).simulator().params == spec.parameters[run.key]
+    direct = simulate(spec.run_spec(run))
     assert rows[5]["Y"] == str(direct["Y"]) and rows[5]["total"] == str(direct["total"])
     assert json.loads((tmp_path / "spec.json").read_text())["runs"] == 8
 
