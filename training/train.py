@@ -38,10 +38,12 @@ import functools
 import importlib.util
 import json
 import sys
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
+from conjugation_env.loader import load_mapping
 
 __all__ = ["train", "load_hyperparams", "set_initial_action_probs", "main", "TRAIN_SEED_LIMIT",
            "EVAL_CALLBACK_OFFSET", "HYPERPARAMS_DIR"]
@@ -102,10 +104,14 @@ def set_initial_action_probs(model: Any, probs: list[float]) -> None:
 
 
 def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
-    """The YAML entry for ``env_id`` in ``hyperparams/{algo}.yml`` (or ``path``)."""
+    """The entry for ``env_id`` in ``hyperparams/{algo}.yml`` (or the YAML/TOML file ``path``).
+
+    Read by :func:`conjugation_env.loader.load_mapping`: a file that cannot be read,
+    has an unknown suffix or is malformed raises :class:`ValueError` naming it; a file
+    without an entry for ``env_id`` raises :class:`KeyError` listing the entries.
+    """
     path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
-    with open(path) as f:
-        table = yaml.safe_load(f) or {}
+    table = load_mapping(path, "hyperparameter file")
     if env_id not in table:
         raise KeyError(f"{path}: no entry for {env_id!r} (has: {', '.join(table) or 'none'})")
     return dict(table[env_id])
@@ -127,6 +133,118 @@ def _vec_env(env_id: str, env_kwargs: dict[str, Any], n_envs: int, seed: int):
     return VecMonitor(vec)
 
 
+@dataclass(frozen=True)
+class _Settings:
+    """One training run's settings: the hyperparameter entry, the arguments over it."""
+
+    env_id: str
+    algo: str
+    seed: int
+    n_envs: int
+    timesteps: int
+    normalize: bool
+    policy: str
+    env_kwargs: dict[str, Any]
+    algo_kwargs: dict[str, Any]
+    initial_action_probs: list[float] | None
+
+    @property
+    def eval_seed(self) -> int:
+        """The EvalCallback env's seed."""
+        return self.seed + EVAL_CALLBACK_OFFSET
+
+    def config(self, resume: str | Path | None) -> dict[str, Any]:
+        """What ``config.json`` records."""
+        return {"env_id": self.env_id, "algo": self.algo, "seed": self.seed,
+                "n_envs": self.n_envs, "timesteps": self.timesteps,
+                "normalize": self.normalize, "policy": self.policy,
+                "env_kwargs": self.env_kwargs, "algo_kwargs": self.algo_kwargs,
+                "eval_seed": self.eval_seed, "initial_action_probs": self.initial_action_probs,
+                "resume": str(resume) if resume else None}
+
+
+def _settings(env_id: str, algo: str, hp: dict[str, Any], seed: int, timesteps: int | None,
+              n_envs: int | None, normalize: bool | None) -> _Settings:
+    """The settings of a run (arguments win over ``hp``); refuses seeds that reach the
+    evaluation seeds."""
+    n_envs = int(n_envs if n_envs is not None else hp.get("n_envs", 1))
+    eval_seed = seed + EVAL_CALLBACK_OFFSET
+    if not (0 <= seed and seed + n_envs <= EVAL_CALLBACK_OFFSET and eval_seed < TRAIN_SEED_LIMIT):
+        raise ValueError(f"seed={seed}: training seeds must satisfy 0 <= seed and seed + n_envs "
+                         f"<= {EVAL_CALLBACK_OFFSET} (evaluation seeds start at "
+                         f"{TRAIN_SEED_LIMIT})")
+    return _Settings(
+        env_id=env_id, algo=algo, seed=seed, n_envs=n_envs,
+        timesteps=int(timesteps if timesteps is not None else hp.get("n_timesteps", 100_000)),
+        normalize=bool(normalize if normalize is not None else hp.get("normalize", False)),
+        policy=hp.get("policy", "MultiInputPolicy"),
+        env_kwargs=dict(hp.get("env_kwargs") or {}),
+        algo_kwargs={k: v for k, v in hp.items() if k not in _SCRIPT_KEYS},
+        initial_action_probs=hp.get("initial_action_probs"))
+
+
+def _envs(s: _Settings, resume: str | Path | None, echo: Callable[[str], Any]
+          ) -> tuple[Any, Any]:
+    """The training envs (seeds ``seed + i``) and the EvalCallback env; with
+    ``normalize`` wrapped in VecNormalize (statistics from ``resume``'s when resuming)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.sb3 import find_vecnormalize
+
+    venv = _vec_env(s.env_id, s.env_kwargs, s.n_envs, s.seed)
+    eval_env = _vec_env(s.env_id, s.env_kwargs, 1, s.eval_seed)
+    if resume and not Path(resume).is_file():
+        raise FileNotFoundError(f"resume={str(resume)!r}: no such model file")
+    if s.normalize:
+        if resume:
+            old = find_vecnormalize(resume)
+            if old is None:
+                raise FileNotFoundError(
+                    f"resume={str(resume)!r} with normalize: no VecNormalize statistics saved "
+                    "with it (vecnormalize.pkl beside it, or PREFIX_vecnormalize_N_steps.pkl "
+                    "beside a checkpoint); fresh statistics would not match the model")
+            echo(f"observation statistics from {old}")
+            venv = VecNormalize.load(str(old), venv)  # pickle: trusted files only
+        else:
+            venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
+        eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
+    return venv, eval_env
+
+
+def _model(s: _Settings, venv: Any, resume: str | Path | None, tb_dir: str | None,
+           verbose: int, echo: Callable[[str], Any]) -> Any:
+    """A new model (started at ``initial_action_probs`` if set), or the one resumed."""
+    from agents.sb3 import _algo_class
+
+    cls = _algo_class(s.algo)
+    if resume:
+        model = cls.load(resume, env=venv, device="cpu", tensorboard_log=tb_dir)
+        echo(f"resuming from {resume} at {model.num_timesteps} steps")
+        return model
+    model = cls(s.policy, venv, seed=s.seed, verbose=verbose, device="cpu",
+                tensorboard_log=tb_dir, **s.algo_kwargs)
+    if s.initial_action_probs is not None:
+        set_initial_action_probs(model, list(s.initial_action_probs))
+    return model
+
+
+def _callbacks(s: _Settings, eval_env: Any, run_dir: Path, eval_freq: int,
+               eval_episodes: int, save_freq: int, verbose: int) -> list[Any]:
+    """EvalCallback (best model, evaluations) and CheckpointCallback; frequencies in
+    total env steps."""
+    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+
+    return [
+        EvalCallback(eval_env, n_eval_episodes=eval_episodes,
+                     eval_freq=max(1, eval_freq // s.n_envs), deterministic=True,
+                     best_model_save_path=str(run_dir / "best"),
+                     log_path=str(run_dir / "eval"), verbose=verbose),
+        CheckpointCallback(save_freq=max(1, save_freq // s.n_envs),
+                           save_path=str(run_dir / "checkpoints"), name_prefix=s.algo,
+                           save_vecnormalize=s.normalize),
+    ]
+
+
 def train(env_id: str, algo: str = "ppo", *, timesteps: int | None = None,
           n_envs: int | None = None, seed: int = 0, out: str | Path = "runs/training",
           resume: str | Path | None = None, normalize: bool | None = None,
@@ -143,85 +261,29 @@ def train(env_id: str, algo: str = "ppo", *, timesteps: int | None = None,
     ``hyperparams`` replaces the YAML entry when given (tests use it).
     ``eval_freq`` / ``save_freq`` are in total env steps (over all envs).
     """
-    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
     from stable_baselines3.common.utils import set_random_seed
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    from agents.sb3 import _algo_class, find_vecnormalize
 
     set_torch_threads(torch_threads)
     algo = algo.lower()
     hp = dict(hyperparams) if hyperparams is not None else load_hyperparams(
         algo, env_id, hyperparams_path)
-    n_envs = int(n_envs if n_envs is not None else hp.get("n_envs", 1))
-    timesteps = int(timesteps if timesteps is not None else hp.get("n_timesteps", 100_000))
-    normalize = bool(normalize if normalize is not None else hp.get("normalize", False))
-    policy = hp.get("policy", "MultiInputPolicy")
-    env_kwargs = dict(hp.get("env_kwargs") or {})
-    algo_kwargs = {k: v for k, v in hp.items() if k not in _SCRIPT_KEYS}
-    eval_seed = seed + EVAL_CALLBACK_OFFSET
-    if not (0 <= seed and seed + n_envs <= EVAL_CALLBACK_OFFSET and eval_seed < TRAIN_SEED_LIMIT):
-        raise ValueError(f"seed={seed}: training seeds must satisfy 0 <= seed and seed + n_envs "
-                         f"<= {EVAL_CALLBACK_OFFSET} (evaluation seeds start at "
-                         f"{TRAIN_SEED_LIMIT})")
-
+    s = _settings(env_id, algo, hp, seed, timesteps, n_envs, normalize)
     run_dir = Path(out) / env_id.replace("/", "_") / f"{algo}_seed{seed}"
     run_dir.mkdir(parents=True, exist_ok=True)
     set_random_seed(seed)
-
-    venv = _vec_env(env_id, env_kwargs, n_envs, seed)
-    eval_env = _vec_env(env_id, env_kwargs, 1, eval_seed)
-    vecnorm_path = run_dir / "vecnormalize.pkl"
-    if resume and not Path(resume).is_file():
-        raise FileNotFoundError(f"resume={str(resume)!r}: no such model file")
-    if normalize:
-        if resume:
-            old = find_vecnormalize(resume)
-            if old is None:
-                raise FileNotFoundError(
-                    f"resume={str(resume)!r} with normalize: no VecNormalize statistics saved "
-                    "with it (vecnormalize.pkl beside it, or PREFIX_vecnormalize_N_steps.pkl "
-                    "beside a checkpoint); fresh statistics would not match the model")
-            echo(f"observation statistics from {old}")
-            venv = VecNormalize.load(str(old), venv)  # pickle: trusted files only
-        else:
-            venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
-        eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
-
+    venv, eval_env = _envs(s, resume, echo)
     tb_dir, progress_bar = learner_logging(run_dir, progress_bar, echo)
-
-    cls = _algo_class(algo)
-    if resume:
-        model = cls.load(resume, env=venv, device="cpu", tensorboard_log=tb_dir)
-        echo(f"resuming from {resume} at {model.num_timesteps} steps")
-    else:
-        model = cls(policy, venv, seed=seed, verbose=verbose, device="cpu",
-                    tensorboard_log=tb_dir, **algo_kwargs)
-        if hp.get("initial_action_probs") is not None:
-            set_initial_action_probs(model, list(hp["initial_action_probs"]))
-
-    config = {"env_id": env_id, "algo": algo, "seed": seed, "n_envs": n_envs,
-              "timesteps": timesteps, "normalize": normalize, "policy": policy,
-              "env_kwargs": env_kwargs, "algo_kwargs": algo_kwargs, "eval_seed": eval_seed,
-              "initial_action_probs": hp.get("initial_action_probs"),
-              "resume": str(resume) if resume else None}
-    (run_dir / "config.json").write_text(json.dumps(config, indent=2, default=str) + "\n")
-
-    callbacks = [
-        EvalCallback(eval_env, n_eval_episodes=eval_episodes,
-                     eval_freq=max(1, eval_freq // n_envs), deterministic=True,
-                     best_model_save_path=str(run_dir / "best"),
-                     log_path=str(run_dir / "eval"), verbose=verbose),
-        CheckpointCallback(save_freq=max(1, save_freq // n_envs),
-                           save_path=str(run_dir / "checkpoints"), name_prefix=algo,
-                           save_vecnormalize=normalize),
-    ]
-    model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=progress_bar,
-                reset_num_timesteps=not resume, tb_log_name=algo)
+    model = _model(s, venv, resume, tb_dir, verbose, echo)
+    (run_dir / "config.json").write_text(json.dumps(s.config(resume), indent=2,
+                                                    default=str) + "\n")
+    model.learn(total_timesteps=s.timesteps,
+                callback=_callbacks(s, eval_env, run_dir, eval_freq, eval_episodes, save_freq,
+                                    verbose),
+                progress_bar=progress_bar, reset_num_timesteps=not resume, tb_log_name=algo)
     final = run_dir / "final_model.zip"
     model.save(final)
-    if normalize:
-        venv.save(str(vecnorm_path))
+    if s.normalize:
+        venv.save(str(run_dir / "vecnormalize.pkl"))
     venv.close()
     eval_env.close()
     echo(f"saved {final}")
