@@ -119,6 +119,74 @@ def _metric(result: dict[str, Any], *names: str) -> Any:
     return None
 
 
+def _init_ray(ray: Any, address: str | None, num_cpus: int | None, runners: int) -> bool:
+    """Start Ray unless it is running: on the cluster at ``address``, else locally with
+    ``num_cpus`` CPUs (default ``runners + 1``).  Whether this call started it."""
+    if ray.is_initialized():
+        return False
+    init = {"include_dashboard": False, "logging_level": "WARNING"}
+    if address:
+        ray.init(address=address, **init)
+    else:
+        ray.init(num_cpus=num_cpus or runners + 1, **init)
+    return True
+
+
+def _ppo_config(ppo_config: Any, env_id: str, env_config: dict[str, Any], runners: int,
+                train_kw: dict[str, Any], model: dict[str, Any], seed: int
+                ) -> tuple[Any, str]:
+    """The PPO config of ``env_id`` (registered with Ray under :func:`_env_name`) and the
+    id of the module it trains (``strains_v0``: every agent mapped to one shared module)."""
+    from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
+    from ray.tune.registry import register_env
+
+    name = _env_name(env_id)
+    register_env(name, _creator(env_id))
+    config = (ppo_config()
+              .environment(name, env_config=env_config)
+              .env_runners(num_env_runners=runners, num_envs_per_env_runner=1)
+              .training(**train_kw)
+              .rl_module(model_config=DefaultModelConfig(**model))
+              .debugging(seed=seed))
+    if env_id != STRAINS_ID:
+        return config, "default_policy"
+    from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
+    from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+
+    config = (config.multi_agent(policies={SHARED_MODULE}, policy_mapping_fn=_shared_policy)
+              .rl_module(rl_module_spec=MultiRLModuleSpec(
+                  rl_module_specs={SHARED_MODULE: RLModuleSpec()})))
+    return config, SHARED_MODULE
+
+
+def _train_iterations(algo: Any, run_dir: Path, ckpt_dir: Path, *, timesteps: int,
+                      iterations: int | None, checkpoint_every: int, echo) -> None:
+    """Train until ``timesteps`` env steps (or ``iterations`` iterations), writing
+    ``progress.csv`` after each iteration, a checkpoint every ``checkpoint_every``
+    iterations and one at the end."""
+    rows: list[dict[str, Any]] = []
+    t0 = time.perf_counter()
+    it = 0
+    steps = 0.0
+    while (iterations is not None and it < iterations) or (
+            iterations is None and steps < timesteps):
+        result = algo.train()
+        it += 1
+        steps = _metric(result, "num_env_steps_sampled_lifetime") or steps
+        row = {"iteration": it, "env_steps": steps,
+               "episodes": _metric(result, "num_episodes_lifetime"),
+               "episode_return_mean": _metric(result, "episode_return_mean"),
+               "episode_len_mean": _metric(result, "episode_len_mean"),
+               "seconds": round(time.perf_counter() - t0, 2)}
+        rows.append(row)
+        echo(f"iteration {it}: {steps:.0f} env steps, mean return "
+             f"{row['episode_return_mean']}")
+        _write_progress(run_dir / "progress.csv", rows)
+        if checkpoint_every and it % checkpoint_every == 0:
+            algo.save_to_path(str(ckpt_dir.resolve()))
+    algo.save_to_path(str(ckpt_dir.resolve()))
+
+
 def train_rllib(env_id: str, *, timesteps: int | None = None, iterations: int | None = None,
                 env_runners: int | None = None, seed: int = 0,
                 out: str | Path = "runs/training", env_kwargs: dict[str, Any] | None = None,
@@ -135,9 +203,6 @@ def train_rllib(env_id: str, *, timesteps: int | None = None, iterations: int | 
     + 1).  ``env_runners``: remote sampling workers (0: sample in this process).
     """
     ray, PPOConfig = _import_rllib()
-    from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
-    from ray.tune.registry import register_env
-
     from conjugation_env.sim.io import atomic_write_text
 
     if not (0 <= seed < _MAX_SEED):
@@ -154,34 +219,9 @@ def train_rllib(env_id: str, *, timesteps: int | None = None, iterations: int | 
     run_dir = Path(out) / env_id.replace("/", "_") / f"rllib_ppo_seed{seed}"
     run_dir.mkdir(parents=True, exist_ok=True)
     ckpt_dir = run_dir / "checkpoint"
-
-    started = False
-    if not ray.is_initialized():
-        init = {"include_dashboard": False, "logging_level": "WARNING"}
-        if address:
-            ray.init(address=address, **init)
-        else:
-            ray.init(num_cpus=num_cpus or runners + 1, **init)
-        started = True
+    started = _init_ray(ray, address, num_cpus, runners)
     try:
-        name = _env_name(env_id)
-        register_env(name, _creator(env_id))
-        config = (PPOConfig()
-                  .environment(name, env_config=kw)
-                  .env_runners(num_env_runners=runners, num_envs_per_env_runner=1)
-                  .training(**train_kw)
-                  .rl_module(model_config=DefaultModelConfig(**model))
-                  .debugging(seed=seed))
-        module_id = "default_policy"
-        if env_id == STRAINS_ID:
-            from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
-            from ray.rllib.core.rl_module.rl_module import RLModuleSpec
-
-            config = (config.multi_agent(policies={SHARED_MODULE},
-                                         policy_mapping_fn=_shared_policy)
-                      .rl_module(rl_module_spec=MultiRLModuleSpec(
-                          rl_module_specs={SHARED_MODULE: RLModuleSpec()})))
-            module_id = SHARED_MODULE
+        config, module_id = _ppo_config(PPOConfig, env_id, kw, runners, train_kw, model, seed)
         algo = config.build_algo()
         if resume:
             algo.restore_from_path(str(Path(resume).resolve()))
@@ -193,27 +233,8 @@ def train_rllib(env_id: str, *, timesteps: int | None = None, iterations: int | 
                    "ray_version": ray.__version__}
         atomic_write_text(run_dir / "config.json", json.dumps(cfg_out, indent=2,
                                                                default=str) + "\n")
-        rows: list[dict[str, Any]] = []
-        t0 = time.perf_counter()
-        it = 0
-        steps = 0.0
-        while (iterations is not None and it < iterations) or (
-                iterations is None and steps < timesteps):
-            result = algo.train()
-            it += 1
-            steps = _metric(result, "num_env_steps_sampled_lifetime") or steps
-            row = {"iteration": it, "env_steps": steps,
-                   "episodes": _metric(result, "num_episodes_lifetime"),
-                   "episode_return_mean": _metric(result, "episode_return_mean"),
-                   "episode_len_mean": _metric(result, "episode_len_mean"),
-                   "seconds": round(time.perf_counter() - t0, 2)}
-            rows.append(row)
-            echo(f"iteration {it}: {steps:.0f} env steps, mean return "
-                 f"{row['episode_return_mean']}")
-            _write_progress(run_dir / "progress.csv", rows)
-            if checkpoint_every and it % checkpoint_every == 0:
-                algo.save_to_path(str(ckpt_dir.resolve()))
-        algo.save_to_path(str(ckpt_dir.resolve()))
+        _train_iterations(algo, run_dir, ckpt_dir, timesteps=timesteps, iterations=iterations,
+                          checkpoint_every=checkpoint_every, echo=echo)
         algo.stop()
     finally:
         if started:
