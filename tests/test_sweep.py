@@ -104,6 +104,19 @@ def test_bad_spec_names_the_key(patch, where):
     assert f"s.toml: {where}" in str(e.value)
 
 
+@pytest.mark.parametrize("patch, text", [
+    ({"minutes": 0}, "minutes=0: expected a finite number > 0 (simulated minutes)"),
+    ({"seeds": [0, -1]}, "seeds[1]=-1: expected an integer >= 0"),
+    ({"seeds": {"start": 0, "count": 0}}, "seeds.count=0: expected an integer >= 1"),
+    ({"grid": {"p_d": [0.001, 2.0]}},
+     "grid.p_d[1]: p_d=2.0: expected a finite number in [0, 1] (probability)"),
+])
+def test_bad_values_are_named_with_the_accepted_range(patch, text):
+    with pytest.raises(SweepError) as e:
+        spec_from_mapping({**SMALL, **patch}, label="s.toml")
+    assert str(e.value) == f"sweep spec s.toml: {text}"
+
+
 def test_bad_spec_file_and_cli_exit(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('scenes = ["plain"]\nseeds = [0]\n[grid]\np_d = [0.001, 5]\n')

@@ -75,11 +75,23 @@ def test_unbounded_range_is_written_open(name, value, text):
     _refused(name, text, **{name: value})
 
 
+def test_message_names_the_value_the_range_and_the_unit():
+    assert _refused("p_d", None, p_d=1.5) == (
+        "p_d=1.5: expected a finite number in [0, 1] (probability)")
+    assert _refused("growth_speed", None, growth_speed=2.5) == (
+        "growth_speed=2.5: expected an integer in [1, inf) (iterations)")
+
+
 def test_integral_floats_and_ints_are_normalised():
     p = Parameters.from_mapping({"growth_speed": 30.0, "width": 4, "c_time": 12.0})
     assert type(p.growth_speed) is int and p.growth_speed == 30
     assert type(p.width) is float and p.width == 4.0
     assert type(p.c_time) is int
+    import numpy as np  # numpy numbers (a grid from np.arange) are numbers too
+
+    q = Parameters.from_mapping({"growth_speed": np.int64(12), "width": np.int64(4),
+                                 "p_d": np.float32(0.5)})
+    assert (type(q.growth_speed), type(q.width), type(q.p_d)) == (int, float, float)
 
 
 def test_unknown_name_refused_with_accepted_names():

@@ -109,6 +109,21 @@ def test_other_errors_name_the_key(change, words):
     _bad(change, *words)
 
 
+@pytest.mark.parametrize("change, text", [
+    (lambda d: d.update(minutes=-5),
+     "scene 'test': minutes=-5: expected a finite number > 0 (simulated minutes)"),
+    (lambda d: d["walls"][0].update(radius=0),
+     "walls[0].radius=0: expected a finite number > 0 (lattice units)"),
+    (lambda d: d["populations"][1].update(region=[180, 20, "x", 80]),
+     "populations[1].region[2]='x': expected a finite number"),
+    (lambda d: d["populations"][0].update(placement="spiral"),
+     "populations[0].placement='spiral': expected one of 'random', 'lattice', 'even'"),
+])
+def test_bad_values_are_named_with_the_accepted_range(change, text):
+    """Numbers and names are checked by conjugation_env.checks: key, value and range."""
+    _bad(change, text)
+
+
 def test_not_a_table():
     with pytest.raises(SceneError):
         scene_from_mapping(["not", "a", "table"])
