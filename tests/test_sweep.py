@@ -104,6 +104,19 @@ def test_bad_spec_names_the_key(patch, where):
     assert f"s.toml: {where}" in str(e.value)
 
 
+@pytest.mark.parametrize("patch, text", [
+    ({"minutes": 0}, "minutes=0: expected a finite number > 0 (simulated minutes)"),
+    ({"seeds": [0, -1]}, "seeds[1]=-1: expected an integer >= 0"),
+    ({"seeds": {"start": 0, "count": 0}}, "seeds.count=0: expected an integer >= 1"),
+    ({"grid": {"p_d": [0.001, 2.0]}},
+     "grid.p_d[1]: p_d=2.0: expected a finite number in [0, 1] (probability)"),
+])
+def test_bad_values_are_named_with_the_accepted_range(patch, text):
+    with pytest.raises(SweepError) as e:
+        spec_from_mapping({**SMALL, **patch}, label="s.toml")
+    assert str(e.value) == f"sweep spec s.toml: {text}"
+
+
 def test_bad_spec_file_and_cli_exit(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('scenes = ["plain"]\nseeds = [0]\n[grid]\np_d = [0.001, 5]\n')
@@ -139,8 +152,8 @@ def test_rows_hold_inputs_and_final_metrics(tmp_path):
             assert r[k] != "", k
     # the row's metrics are those of the same simulation run directly
     run = spec.runs[5]
-    direct = simulate(spec.scenes[run.scene], spec.parameters[run.key], run.seed,
-                      run.minutes, run.mix_at)
+    assert spec.run_spec(run).simulator().params == spec.parameters[run.key]
+    direct = simulate(spec.run_spec(run))
     assert rows[5]["Y"] == str(direct["Y"]) and rows[5]["total"] == str(direct["total"])
     assert json.loads((tmp_path / "spec.json").read_text())["runs"] == 8
 
