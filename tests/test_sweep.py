@@ -273,15 +273,13 @@ def test_evaluate_batches_give_the_serial_rows(tmp_path):
 
 def test_validate_and_evaluate_on_ray(tmp_path, local_ray):
     pytest.importorskip("gymnasium")
-    from conjugation_env.validation import ValidationConfig, run_validation
+    from conjugation_env.validation import run_validation
 
-    cfg = ValidationConfig(
-        name="tiny-ray", plain_replicates=2, channel_replicates=1, cross_replicates=1,
-        mixing_replicates=1, pipe_replicates=1, trap_replicates=1, workers=1,
-        experiments=("conjugation",), plain_minutes=60, n_permutations=19)
-    rows = run_validation(False, tmp_path / "v_ray", 11, echo=lambda s: None, _config=cfg,
+    tiny = {"experiments": ("conjugation",),
+            "sizes": {"conjugation": {"replicates": 2, "minutes": 60, "n_permutations": 19}}}
+    rows = run_validation(False, tmp_path / "v_ray", 11, echo=lambda s: None, **tiny,
                           backend="ray", workers=2)
-    serial = run_validation(False, tmp_path / "v", 11, echo=lambda s: None, _config=cfg)
+    serial = run_validation(False, tmp_path / "v", 11, echo=lambda s: None, **tiny, workers=1)
     assert rows == serial
     assert _evaluate_rows(tmp_path, "ray", backend="ray", workers=2) == _evaluate_rows(
         tmp_path, "serial")

@@ -1,0 +1,166 @@
+"""Result rows, the report files and the figure helpers of the validation suite.
+
+A *result row* (:func:`row`) is one claim of the paper judged by one criterion:
+a dict with the keys :data:`ROW_KEYS` (the columns of ``summary.csv``).  The
+suite writes the rows of every experiment to ``summary.csv``, ``summary.md``
+(the table, the parameter notes, the measurement notes; :func:`write_summary`)
+and ``results.json`` (rows, sizes and every simulation's raw result;
+:func:`write_results`).  Figures are PNG files beside them
+(:func:`pyplot`, :func:`save_figure`, :func:`band`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..sim.io import atomic_path, atomic_write_text
+
+__all__ = ["ROW_KEYS", "row", "mean_sd", "format_p", "write_summary", "write_results",
+           "echo_table", "jsonable", "pyplot", "save_figure", "band"]
+
+#: Keys of every result row (the columns of ``summary.csv``).
+ROW_KEYS = ("id", "experiment", "claim", "measured", "criterion", "result", "p_value",
+            "replicates", "figure")
+
+
+def row(rid: str, experiment: str, claim: str, measured: str, criterion: str, ok: bool,
+        p_value: float = math.nan, replicates: str = "", figure: str = "") -> dict[str, Any]:
+    """One result row: ``result`` is ``"PASS"`` when ``ok``, else ``"FAIL"``;
+    ``p_value`` is left empty when it is not finite."""
+    return {"id": rid, "experiment": experiment, "claim": claim, "measured": measured,
+            "criterion": criterion, "result": "PASS" if bool(ok) else "FAIL",
+            "p_value": "" if not np.isfinite(p_value) else float(p_value),
+            "replicates": replicates, "figure": figure}
+
+
+def mean_sd(a: Sequence[float], digits: int = 3) -> str:
+    """``"mean ± sd"`` of the finite values (sample sd; 0 for one value; "n/a" for none)."""
+    a = np.asarray(a, dtype=float)
+    a = a[np.isfinite(a)]
+    if len(a) == 0:
+        return "n/a"
+    sd = a.std(ddof=1) if len(a) > 1 else 0.0
+    return f"{a.mean():.{digits}f} ± {sd:.{digits}f}"
+
+
+def format_p(p: float) -> str:
+    """A p-value in two significant digits (scientific below 1e-4; "n/a" if not finite)."""
+    if not np.isfinite(p):
+        return "n/a"
+    return f"{p:.2g}" if p >= 1e-4 else f"{p:.1e}"
+
+
+# --------------------------------------------------------------------------
+# report files
+# --------------------------------------------------------------------------
+def _table_csv(rows: Sequence[dict[str, Any]]) -> str:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(ROW_KEYS), lineterminator="\n")
+    writer.writeheader()
+    for r in rows:
+        writer.writerow(r)
+    return buf.getvalue()
+
+
+def _cell(value: Any) -> str:
+    """A Markdown table cell: pipes escaped, line breaks removed."""
+    return str(value).replace("|", "\\|").replace("\n", " ")
+
+
+def write_summary(out: Path, rows: Sequence[dict[str, Any]], run_name: str,
+                  parameter_notes: Sequence[str], measurement_notes: Sequence[str],
+                  elapsed: float) -> None:
+    """Write ``summary.csv`` (the rows) and ``summary.md`` (the table, the figures,
+    the parameter choices and the measurements) under ``out``; ``elapsed``: the
+    run's wall time in seconds."""
+    atomic_write_text(out / "summary.csv", _table_csv(rows))
+    lines = [f"# Validation against the paper ({run_name} run)", "",
+             f"{sum(r['result'] == 'PASS' for r in rows)} PASS, "
+             f"{sum(r['result'] == 'FAIL' for r in rows)} FAIL; wall time {elapsed:.0f} s. "
+             "A FAIL is a claim this simulator does not reproduce under the stated criterion.",
+             "", "| id | experiment | paper's claim | measured | criterion | result |",
+             "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append("| " + " | ".join(_cell(r[k]) for k in (
+            "id", "experiment", "claim", "measured", "criterion")) + f" | **{r['result']}** |")
+    figures = sorted({r["figure"] for r in rows if r["figure"]})
+    lines += ["", "Figures: " + ", ".join(f"[{f}]({f})" for f in figures), "",
+              "## Parameter choices and deviations from the paper", ""]
+    lines += [f"- {n}" for n in parameter_notes]
+    lines += ["", "## Measurements", ""]
+    for n in measurement_notes:
+        lines += [n, ""]
+    atomic_write_text(out / "summary.md", "\n".join(lines) + "\n")
+
+
+def jsonable(v: Any) -> Any:
+    """``v`` as JSON data: numpy values as Python ones, non-finite floats as None,
+    tuples as lists; the ``null`` samples of enrichment results left out."""
+    if isinstance(v, dict):
+        return {str(k): jsonable(x) for k, x in v.items() if k != "null"}
+    if isinstance(v, (list, tuple)):
+        return [jsonable(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return jsonable(v.tolist())
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return None if not np.isfinite(v) else float(v)
+    if isinstance(v, (np.bool_,)):
+        return bool(v)
+    return v
+
+
+def write_results(out: Path, raw: dict[str, Any]) -> None:
+    """Write ``results.json`` (``raw`` through :func:`jsonable`) under ``out``."""
+    atomic_write_text(out / "results.json", json.dumps(jsonable(raw), indent=1) + "\n")
+
+
+def echo_table(rows: Sequence[dict[str, Any]], echo: Callable[[str], Any]) -> None:
+    """Print the rows: id, result, claim, measured value and criterion."""
+    echo(f"{'id':4s} {'result':6s} experiment / measured / criterion")
+    for r in rows:
+        echo(f"{r['id']:4s} {r['result']:6s} {r['experiment']}: {r['claim']}")
+        echo(f"{'':11s}measured:  {r['measured']}")
+        echo(f"{'':11s}criterion: {r['criterion']}")
+
+
+# --------------------------------------------------------------------------
+# figures
+# --------------------------------------------------------------------------
+def pyplot() -> Any:
+    """``matplotlib.pyplot`` on the file-only Agg backend (imported on first use)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig: Any, path: Path) -> str:
+    """Save ``fig`` as a PNG at ``path`` (atomically), close it; return the file name."""
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    pyplot().close(fig)
+    return path.name
+
+
+def band(ax: Any, t: np.ndarray, ys: list[np.ndarray], label: str, color: Any = None) -> None:
+    """Plot the mean of the series ``ys`` against ``t`` (minutes), with a ±1 sd band
+    when there are several (series cut to the shortest)."""
+    m = min(len(y) for y in ys)
+    arr = np.array([y[:m] for y in ys], dtype=float)
+    mean = np.nanmean(arr, axis=0)
+    line, = ax.plot(t[:m], mean, label=label, color=color)
+    if len(ys) > 1:
+        sd = np.nanstd(arr, axis=0, ddof=1)
+        ax.fill_between(t[:m], mean - sd, mean + sd, alpha=0.2, color=line.get_color())

@@ -1,0 +1,152 @@
+"""The criteria helpers: pure functions on measured numbers (no simulation, no files).
+
+Event times (:func:`first_transconjugant_time`, :func:`median_censored`),
+contact statistics (:func:`contact_enrichment`, :func:`pooled_enrichment`,
+:func:`interstrain_share`, :func:`cell_pairs`) and the one-sided tests the
+criteria use at :data:`ALPHA` (:func:`welch_greater`,
+:func:`mann_whitney_greater`, :func:`mean_greater_than_zero`,
+:func:`significant`).  Times are simulated minutes; contacts are the row
+pairs of ``world.contacts()`` (``-1`` = a wall).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+__all__ = ["ALPHA", "first_transconjugant_time", "median_censored", "cell_pairs",
+           "contact_enrichment", "pooled_enrichment", "interstrain_share", "welch_greater",
+           "mann_whitney_greater", "mean_greater_than_zero", "significant"]
+
+#: Significance level of every one-sided test.
+ALPHA = 0.05
+
+
+def first_transconjugant_time(minutes: Sequence[float], transconjugants: Sequence[float]
+                              ) -> float:
+    """First time (minutes) at which the series of transconjugants (or of cumulative
+    conjugation events) is positive; NaN if it never is."""
+    minutes = np.asarray(minutes, dtype=float)
+    hit = np.flatnonzero(np.asarray(transconjugants) > 0)
+    return float(minutes[hit[0]]) if len(hit) else math.nan
+
+
+def median_censored(times: Sequence[float]) -> float:
+    """Median of event times where NaN means "no event in the run" (later than
+    any observed time, so +inf); inf if at least half the replicates had none."""
+    t = np.asarray(times, dtype=float)
+    if len(t) == 0:
+        return math.nan
+    return float(np.median(np.where(np.isnan(t), np.inf, t)))
+
+
+def cell_pairs(ra: np.ndarray, rb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The cell-cell contacts among contact rows ``ra, rb``: wall contacts (``-1``)
+    and self-contacts dropped."""
+    ra, rb = np.asarray(ra, dtype=np.int64), np.asarray(rb, dtype=np.int64)
+    keep = (ra >= 0) & (rb >= 0) & (ra != rb)
+    return ra[keep], rb[keep]
+
+
+def contact_enrichment(labels: np.ndarray, ra: np.ndarray, rb: np.ndarray,
+                       rng: np.random.Generator | int = 0, n_permutations: int = 999,
+                       pool: np.ndarray | None = None) -> dict[str, Any]:
+    """Join-count test: are labelled cells' contacts enriched in labelled cells?
+
+    ``labels``: boolean per cell row; ``ra, rb``: contact rows (``-1`` = wall,
+    dropped).  Observed = contacts joining two labelled cells; the null
+    permutes the labels among the cells of ``pool`` (default: all), keeping
+    the others fixed.  Returns observed, expected (mean of the null), ratio
+    (observed/expected, NaN when expected is 0), one-sided p =
+    (1 + #null >= observed)/(1 + n) and the null sample.
+    """
+    labels = np.asarray(labels, dtype=bool)
+    ra, rb = cell_pairs(ra, rb)
+    rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
+    observed = int(np.count_nonzero(labels[ra] & labels[rb]))
+    pool_rows = np.flatnonzero(np.ones(len(labels), dtype=bool) if pool is None
+                               else np.asarray(pool, dtype=bool))
+    null = np.zeros(n_permutations)
+    if len(pool_rows) and len(ra):
+        tiled = np.tile(labels, (n_permutations, 1))
+        tiled[:, pool_rows] = rng.permuted(np.tile(labels[pool_rows], (n_permutations, 1)),
+                                           axis=1)
+        null = np.count_nonzero(tiled[:, ra] & tiled[:, rb], axis=1).astype(float)
+    expected = float(null.mean()) if n_permutations else math.nan
+    ratio = observed / expected if expected > 0 else math.nan
+    p = (1 + int(np.count_nonzero(null >= observed))) / (1 + n_permutations)
+    return {"observed": observed, "expected": expected, "ratio": ratio, "p": p,
+            "null": null}
+
+
+def pooled_enrichment(results: Sequence[dict[str, Any]]) -> dict[str, float]:
+    """Pool :func:`contact_enrichment` results (same number of permutations):
+    summed observed against the summed null (permutation k of every replicate)."""
+    results = [r for r in results if len(r["null"])]
+    if not results:
+        return {"observed": 0.0, "expected": math.nan, "ratio": math.nan, "p": math.nan}
+    observed = float(sum(r["observed"] for r in results))
+    null = np.sum([np.asarray(r["null"], dtype=float) for r in results], axis=0)
+    expected = float(null.mean())
+    return {"observed": observed, "expected": expected,
+            "ratio": observed / expected if expected > 0 else math.nan,
+            "p": (1 + int(np.count_nonzero(null >= observed))) / (1 + len(null))}
+
+
+def interstrain_share(strain: np.ndarray, ra: np.ndarray, rb: np.ndarray,
+                      region: np.ndarray | None = None) -> float:
+    """Share of cell-cell contacts joining two strains (NaN without contacts);
+    ``region``: an integer label per cell (-1 = outside), only contacts between
+    two cells with the same label >= 0 count."""
+    ra, rb = cell_pairs(ra, rb)
+    strain = np.asarray(strain)
+    if region is not None:
+        region = np.asarray(region)
+        keep = (region[ra] >= 0) & (region[ra] == region[rb])
+        ra, rb = ra[keep], rb[keep]
+    if len(ra) == 0:
+        return math.nan
+    return float(np.count_nonzero(strain[ra] != strain[rb]) / len(ra))
+
+
+def _finite(a: Sequence[float]) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    return a[np.isfinite(a)]
+
+
+def welch_greater(a: Sequence[float], b: Sequence[float]) -> float:
+    """One-sided Welch t-test p for mean(a) > mean(b); NaN with < 2 values in
+    a group; with no variance at all, 0 or 1 by the sign of the difference."""
+    a, b = _finite(a), _finite(b)
+    if len(a) < 2 or len(b) < 2:
+        return math.nan
+    if np.var(a) == 0 and np.var(b) == 0:
+        return 0.0 if a.mean() > b.mean() else 1.0
+    return float(stats.ttest_ind(a, b, equal_var=False, alternative="greater").pvalue)
+
+
+def mann_whitney_greater(a: Sequence[float], b: Sequence[float]) -> float:
+    """One-sided Mann-Whitney U p for a > b (NaN with an empty group)."""
+    a, b = _finite(a), _finite(b)
+    if len(a) == 0 or len(b) == 0:
+        return math.nan
+    return float(stats.mannwhitneyu(a, b, alternative="greater").pvalue)
+
+
+def mean_greater_than_zero(a: Sequence[float]) -> float:
+    """One-sided one-sample t-test p for mean(a) > 0 (NaN with < 2 values)."""
+    a = _finite(a)
+    if len(a) < 2:
+        return math.nan
+    if np.var(a) == 0:
+        return 0.0 if a.mean() > 0 else 1.0
+    return float(stats.ttest_1samp(a, 0.0, alternative="greater").pvalue)
+
+
+def significant(p: float) -> bool:
+    """Whether a p-value is below :data:`ALPHA` (NaN: not significant)."""
+    return bool(np.isfinite(p) and p < ALPHA)
