@@ -16,7 +16,9 @@ the conditions as independent samples).  Replicates run in a process pool of
 two workers by default (``--workers N``; ``--backend ray [--address ADDR]``
 sends them to Ray, see :mod:`conjugation_env.parallel`); results do not depend
 on the number of workers or the backend.  Every simulation runs through the
-run service (:mod:`conjugation_env.runs`).
+run service (:mod:`conjugation_env.runs`) and samples on its grid: the sample
+at minute t after iteration :func:`~conjugation_env.runs.sample_iteration`
+(the first iteration at or after t), as the CLI's metrics.
 
 Statistics (:mod:`.stats`): one-sided tests at alpha = 0.05 (scipy.stats):
 Welch's t-test for "A > B" between conditions (Mann-Whitney U reported beside

@@ -12,7 +12,8 @@ length 24, growth_speed 30; 600 min; samples every 10 min).
   PASS if the mean over replicates is > 0 for each placement and a pooled
   one-sample t-test (per-replicate means) gives p < 0.05.
   DEVIATION: the speed is measured from the displacement of tracked cells
-  (same ids) over 2 min after each sample
+  (same ids) over 2 min after each sample (the first iteration at or after
+  2 min: 15 iterations, 2.08 min, at 7.2 iterations per minute)
   (:func:`conjugation_env.sim.metrics.velocity_gradient_since`), because the
   body velocities are identically zero in this model: cells move only by
   pymunk's positional (bias) correction of overlaps created by growth, which
@@ -40,12 +41,11 @@ from typing import Any
 import numpy as np
 
 from ...checks import integer, number
-from ...runs import Observer, RunSpec, run
+from ...runs import Observer, RunSpec, run, sample_iteration
 from ...sim.metrics import Positions, sample_metrics, tracked_positions, velocity_gradient_since
 from ...sim.simulator import Simulator
 from ..registry import Evaluation, Experiment, Task, register, run_seconds, seeds, select
 from ..report import band, pyplot, row, save_figure
-from ..sampling import grid_observer
 from ..stats import mean_greater_than_zero, significant, welch_greater
 
 __all__ = ["Sizes", "FULL", "QUICK", "PLACEMENTS", "simulate", "tasks", "evaluate",
@@ -89,16 +89,22 @@ def simulate(placement: str, seed: int, minutes: float, interval: float,
              window: float) -> dict[str, Any]:
     """One replicate: the :data:`SAMPLED` metrics every ``interval`` minutes and
     ``vg_disp``, each sample's velocity gradient from the displacements over the
-    next ``window`` minutes (1/min)."""
+    next ``window`` minutes (1/min; the window ends
+    :func:`~conjugation_env.runs.sample_iteration` of ``window`` iterations later,
+    at least one)."""
     spec = RunSpec(f"channel:{placement}", seed=seed, minutes=minutes)
     sim = spec.simulator()
     p = sim.params
-    w = max(1, p.minutes_to_iterations(window))
+    w = max(1, sample_iteration(p, window))  # iterations from a sample to its window's end
     w_minutes = w / p.iterations_per_minute
     out: dict[str, list[float]] = {k: [] for k in (*SAMPLED, "vg_disp")}
     pending: dict[int, tuple[int, Positions]] = {}  # window end -> (sample, centres)
+    end = spec.end_iteration(sim)
+    last = min(end, sample_iteration(p, minutes))  # the run goes on for the last window
 
     def sample(s: Simulator) -> None:
+        if s.iteration > last:
+            return
         m = sample_metrics(s)
         for k in SAMPLED:
             out[k].append(float(m[k]))
@@ -110,8 +116,8 @@ def simulate(placement: str, seed: int, minutes: float, interval: float,
             k, previous = pending.pop(s.iteration)
             out["vg_disp"][k] = velocity_gradient_since(previous, s, w_minutes)
 
-    run(sim, [grid_observer(sample, p, minutes, interval), Observer(window_end, iterations=1)],
-        until=spec.end_iteration(sim) + w)
+    run(sim, [Observer(sample, minutes=interval), Observer(window_end, iterations=1)],
+        until=end + w)
     return {"seed": seed, "placement": placement, **{k: np.asarray(v) for k, v in out.items()}}
 
 

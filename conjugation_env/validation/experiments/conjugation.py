@@ -33,7 +33,6 @@ from ...runs import Observer, RunSpec, run
 from ...sim import DONOR, TRANSCONJUGANT
 from ..registry import Evaluation, Experiment, Task, register, run_seconds, seeds, select
 from ..report import pyplot, row, save_figure
-from ..sampling import grid_observer
 from ..stats import (
     contact_enrichment,
     first_transconjugant_time,
@@ -89,8 +88,7 @@ def simulate(seed: int, minutes: float, n_permutations: int) -> dict[str, Any]:
 
     n = spec.end_iteration(sim)
     run(sim, [Observer(lambda s: events.append(s.conjugations), iterations=1, at_start=False),
-              grid_observer(sample, sim.params, minutes, SAMPLE_MINUTES, at_start=False)],
-        until=n)
+              Observer(sample, minutes=SAMPLE_MINUTES, at_start=False)], until=n)
     first = first_transconjugant_time(np.arange(1, n + 1) / sim.params.iterations_per_minute,
                                       events)
     role = sim.cells.role.copy()

@@ -35,13 +35,12 @@ from typing import Any
 import numpy as np
 
 from ...checks import integer, number
-from ...runs import RunSpec, run
+from ...runs import Observer, RunSpec, run
 from ...sim.metrics import mixing_indices
 from ...sim.scene import load_scene
 from ...sim.simulator import Simulator
 from ..registry import Evaluation, Experiment, Task, register, run_seconds, seeds, select
 from ..report import band, mean_sd, pyplot, row, save_figure
-from ..sampling import grid_observer
 from ..stats import cell_pairs, interstrain_share, significant, welch_greater
 
 __all__ = ["Sizes", "FULL", "QUICK", "PIPES", "TRAP_FLOWS", "TRAPS", "simulate", "tasks",
@@ -127,8 +126,7 @@ def simulate(scene_name: str, seed: int, minutes: float, interval: float) -> dic
         if traps:
             in_trap.append(interstrain_share(strain, ra, rb, _trap_labels(s)))
 
-    run(sim, [grid_observer(sample, sim.params, minutes, interval, at_start=False)],
-        until=spec.end_iteration(sim))
+    run(sim, [Observer(sample, minutes=interval, at_start=False)], until=spec.end_iteration(sim))
     out = {"seed": seed, "scene": scene_name, "strains": list(sim.scene.strains),
            "minutes": np.asarray(t_series), "interstrain": np.asarray(inter),
            "ever": ever, "counts": sim.counts()}

@@ -36,7 +36,6 @@ from ...sim import DONOR, TRANSCONJUGANT
 from ...sim.simulator import Simulator
 from ..registry import Evaluation, Experiment, Task, register, run_seconds, seeds, select
 from ..report import mean_sd, pyplot, row, save_figure
-from ..sampling import grid_observer
 from ..stats import first_transconjugant_time, median_censored
 
 __all__ = ["Sizes", "FULL", "QUICK", "simulate", "tasks", "evaluate", "describe"]
@@ -94,8 +93,7 @@ def simulate(seed: int, minutes: float) -> dict[str, Any]:
     cols: dict[str, list[float]] = {k: [] for k in COLUMNS}
     n = spec.end_iteration(sim)
     run(sim, [Observer(lambda s: events.append(s.conjugations), iterations=1, at_start=False),
-              grid_observer(lambda s: _program_sample(s, cols), sim.params, minutes,
-                            SAMPLE_MINUTES)], until=n)
+              Observer(lambda s: _program_sample(s, cols), minutes=SAMPLE_MINUTES)], until=n)
     first = first_transconjugant_time(np.arange(1, n + 1) / sim.params.iterations_per_minute,
                                       events)
     return {"seed": seed, "first_t": first, **{k: np.asarray(v) for k, v in cols.items()}}
