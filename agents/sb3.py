@@ -15,7 +15,8 @@ __all__ = ["SB3Policy", "ALGOS", "find_vecnormalize"]
 ALGOS = ("ppo", "dqn", "sac", "a2c", "td3")
 
 
-def _algo_class(algo: str):
+def algo_class(algo: str):
+    """The Stable-Baselines3 class of ``algo`` (one of :data:`ALGOS`, any case)."""
     import stable_baselines3 as sb3
 
     name = algo.lower()
@@ -63,7 +64,7 @@ class SB3Policy:
         self.path = Path(path)
         self.algo = algo.lower()
         self.name = f"{self.algo}:{self.path}"
-        self.model = _algo_class(self.algo).load(self.path, device=device)
+        self.model = algo_class(self.algo).load(self.path, device=device)
         self.action_space = env.action_space if env is not None else self.model.action_space
         if vecnormalize is None:
             vecnormalize = find_vecnormalize(self.path)

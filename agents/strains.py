@@ -81,7 +81,7 @@ class SharedSB3StrainPolicy(StrainPolicy):
     """One SB3 model for every agent: ``model.predict(obs, deterministic=True)``."""
 
     def __init__(self, par_env: Any, path: str, algo: str = "ppo") -> None:
-        from .sb3 import _algo_class
+        from .sb3 import algo_class
 
         super().__init__(par_env)
         if not ObservationLayout.of(par_env).flat:
@@ -89,7 +89,7 @@ class SharedSB3StrainPolicy(StrainPolicy):
                              "flat_obs=True (SuperSuit needs Box observations): evaluate "
                              "with --env-kwargs '{\"flat_obs\": true}'")
         self.name = f"{algo}:{path}"
-        self.model = _algo_class(algo).load(path, device="cpu")
+        self.model = algo_class(algo).load(path, device="cpu")
 
     def act(self, agent: str, observation: Any, info: Mapping[str, Any]) -> np.ndarray:
         space = self.env.action_space(agent)

@@ -112,8 +112,8 @@ class Observer:
                                              and self.minutes > 0):
             raise ValueError(f"Observer minutes={self.minutes!r}: expected a finite "
                              "number > 0 (simulated minutes)")
-        if self.iterations is not None and not (isinstance(self.iterations, int)
-                                                and self.iterations >= 1):
+        if self.iterations is not None and (isinstance(self.iterations, bool) or not (
+                isinstance(self.iterations, int) and self.iterations >= 1)):
             raise ValueError(f"Observer iterations={self.iterations!r}: expected an "
                              "integer >= 1")
 

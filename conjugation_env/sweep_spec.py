@@ -307,7 +307,9 @@ def _runs(label: str, scenes: Mapping[str, Scene], seeds: Sequence[int],
                 over = {**fixed, **point, **pp}
                 params = _run_parameters(label, scene_name, scene, proto_name, point, over,
                                          mix_at, run_minutes)
-                typed = {k: getattr(params, k) for k in over}
+                # typed as Parameters holds them ("accuracy" names a preset, not a field)
+                typed = {k: (v if k == "accuracy" else getattr(params, k))
+                         for k, v in over.items()}
                 for seed in seeds:
                     key = _run_key(scene_name, digest, proto_name, seed, run_minutes, mix_at,
                                    typed)

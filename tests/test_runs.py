@@ -77,7 +77,8 @@ def test_resumed_run_continues_the_grid():
 @pytest.mark.parametrize("grid", [{}, {"minutes": 1.0, "iterations": 5}, {"minutes": 0},
                                   {"minutes": -1.0}, {"minutes": math.nan},
                                   {"minutes": math.inf}, {"iterations": 0},
-                                  {"iterations": -3}, {"iterations": 2.5}])
+                                  {"iterations": -3}, {"iterations": 2.5},
+                                  {"iterations": True}])
 def test_bad_grids_are_refused_with_the_value(grid):
     with pytest.raises(ValueError, match="Observer"):
         Observer(lambda s: None, **grid)

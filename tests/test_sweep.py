@@ -117,6 +117,15 @@ def test_bad_values_are_named_with_the_accepted_range(patch, text):
     assert str(e.value) == f"sweep spec s.toml: {text}"
 
 
+def test_an_accuracy_preset_in_a_spec_is_a_run_input():
+    spec = spec_from_mapping({**SMALL, "parameters": {"accuracy": "fast"}, "grid": {}})
+    assert {r.overrides["accuracy"] for r in spec.runs} == {"fast"}
+    params = spec.parameters[spec.runs[0].key]
+    assert params.iterations == 5 and params.solver_mode == "auto"
+    other = spec_from_mapping({**SMALL, "parameters": {"accuracy": "reference"}, "grid": {}})
+    assert {r.key for r in spec.runs}.isdisjoint(r.key for r in other.runs)
+
+
 def test_bad_spec_file_and_cli_exit(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('scenes = ["plain"]\nseeds = [0]\n[grid]\np_d = [0.001, 5]\n')

@@ -26,10 +26,10 @@ __all__ = ["export_policy", "main"]
 
 def export_policy(src: str | Path, dst: str | Path, algo: str = "ppo") -> Path:
     """Write ``src``'s model without optimizer moments to ``dst`` (atomically)."""
-    from agents.sb3 import _algo_class
+    from agents.sb3 import algo_class
     from conjugation_env.sim.io import atomic_path
 
-    model = _algo_class(algo).load(src, device="cpu")
+    model = algo_class(algo).load(src, device="cpu")
     policy = model.policy
     opt = policy.optimizer
     policy.optimizer = type(opt)(policy.parameters(), **opt.defaults)

@@ -47,7 +47,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-import yaml
+from conjugation_env.loader import load_mapping
 
 __all__ = ["train_rllib", "make_rllib_env", "main", "HYPERPARAMS_PATH", "STRAINS_ID",
            "SHARED_MODULE"]
@@ -104,8 +104,7 @@ def _shared_policy(agent_id: Any, *args: Any, **kwargs: Any) -> str:
 
 def load_rllib_hyperparams(env_id: str, path: str | Path | None = None) -> dict[str, Any]:
     """The YAML entry for ``env_id`` (``{}`` if the file has none)."""
-    with open(Path(path) if path else HYPERPARAMS_PATH) as f:
-        table = yaml.safe_load(f) or {}
+    table = load_mapping(Path(path) if path else HYPERPARAMS_PATH, "hyperparameter file")
     return dict(table.get(env_id) or {})
 
 

@@ -214,9 +214,9 @@ def _envs(s: _Settings, resume: str | Path | None, echo: Callable[[str], Any]
 def _model(s: _Settings, venv: Any, resume: str | Path | None, tb_dir: str | None,
            verbose: int, echo: Callable[[str], Any]) -> Any:
     """A new model (started at ``initial_action_probs`` if set), or the one resumed."""
-    from agents.sb3 import _algo_class
+    from agents.sb3 import algo_class
 
-    cls = _algo_class(s.algo)
+    cls = algo_class(s.algo)
     if resume:
         model = cls.load(resume, env=venv, device="cpu", tensorboard_log=tb_dir)
         echo(f"resuming from {resume} at {model.num_timesteps} steps")
