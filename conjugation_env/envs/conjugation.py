@@ -118,7 +118,7 @@ from gymnasium import spaces
 from ..checks import integer, number
 from ..sim.scene import Scene
 from ..sim.simulator import Simulator
-from .engine import CACHE_SIZE, EpisodeEngine, decision_count
+from .engine import CACHE_SIZE, EngineSettings, EpisodeEngine, decision_count
 from .observation import (
     GRID_SHAPE,
     MAX_FLOW,
@@ -155,7 +155,7 @@ def _action_space(action_mode: str) -> spaces.Space:
     return spaces.Box(-1.0, 1.0, (1 if action_mode == "flow" else 2,), dtype=np.float32)
 
 
-class ConjugationEnv(gym.Env):
+class ConjugationEnv(EngineSettings, gym.Env):
     """A conjugating colony in a scene; the agent mixes it and/or sets its flow.
 
     See the module docstring for the spaces, reward, reset cache and info.
@@ -225,11 +225,6 @@ class ConjugationEnv(gym.Env):
         self.engine = EpisodeEngine(
             scene, parameters, decision_minutes=decision_minutes, start_minutes=start_minutes,
             end_minutes=end_minutes, cache_size=cache_size, initial_states=initial_states)
-        engine = self.engine
-        self.scene, self.params = engine.scene, engine.params
-        self.decision_minutes, self.start_minutes = engine.decision_minutes, engine.start_minutes
-        self.end_minutes, self.n_decisions = engine.end_minutes, engine.n_decisions
-        self.cache_size, self.initial_states = engine.cache_size, engine.initial_states
         self.controls_flow = action_mode in ("flow", "flow+mix")
         self.controls_mix = action_mode in ("mix", "flow+mix")
         if self.controls_flow and "flow" not in self.scene.effects:

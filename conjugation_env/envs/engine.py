@@ -46,8 +46,8 @@ from ..sim.scene import Scene, load_scene
 from ..sim.simulator import Simulator
 from .observation import capacity
 
-__all__ = ["EpisodeEngine", "TimeGrid", "decision_count", "seeded_generator", "CACHE_SIZE",
-           "SEED_LIMIT"]
+__all__ = ["EpisodeEngine", "EngineSettings", "TimeGrid", "decision_count",
+           "seeded_generator", "CACHE_SIZE", "SEED_LIMIT"]
 
 #: Reset cache entries (pre-grown states) kept per env.
 CACHE_SIZE = 32
@@ -265,3 +265,22 @@ def _restore(state: _State) -> Simulator:
     never writes into the cached ones."""
     meta, arrays = state
     return Simulator.from_state(meta, {k: v.copy() for k, v in arrays.items()})
+
+
+def _setting(name: str, doc: str) -> property:
+    return property(lambda self: getattr(self.engine, name), doc=doc)
+
+
+class EngineSettings:
+    """The episode settings of an env that wraps an :class:`EpisodeEngine` as
+    ``self.engine``, read through to it (one place holds them)."""
+
+    engine: EpisodeEngine
+    scene = _setting("scene", "The scene.")
+    params = _setting("params", "The model parameters.")
+    decision_minutes = _setting("decision_minutes", "Simulated minutes between decisions.")
+    start_minutes = _setting("start_minutes", "Simulated minutes of pre-growth.")
+    end_minutes = _setting("end_minutes", "Simulated minute at which the episode ends.")
+    n_decisions = _setting("n_decisions", "Decisions per episode.")
+    cache_size = _setting("cache_size", "Pre-grown states kept by the reset cache.")
+    initial_states = _setting("initial_states", "Distinct simulator seeds drawn (or None).")

@@ -157,7 +157,7 @@ from ..checks import number
 from ..sim.cells import DIVIDED, RECIPIENT, WASHED_OUT
 from ..sim.scene import Scene
 from ..sim.simulator import Simulator
-from .engine import CACHE_SIZE, EpisodeEngine, seeded_generator
+from .engine import CACHE_SIZE, EngineSettings, EpisodeEngine, seeded_generator
 from .observation import (
     CHANNELS,
     GRID_SHAPE,
@@ -190,7 +190,7 @@ AGENT_SCALAR_NAMES = ("own_cells", "own_plasmid", "donor_strain", "effort", "gro
 GRID_CHANNELS = (*CHANNELS, "own_strain")
 
 
-class StrainsParallelEnv(ParallelEnv):
+class StrainsParallelEnv(EngineSettings, ParallelEnv):
     """One agent per strain of a scene; see the module docstring for the whole story.
 
     Parameters
@@ -245,10 +245,6 @@ class StrainsParallelEnv(ParallelEnv):
         self.engine = EpisodeEngine(
             scene, parameters, decision_minutes=decision_minutes, start_minutes=start_minutes,
             end_minutes=end_minutes, cache_size=cache_size, initial_states=initial_states)
-        engine = self.engine
-        self.scene, self.params = engine.scene, engine.params
-        self.decision_minutes, self.start_minutes = engine.decision_minutes, engine.start_minutes
-        self.end_minutes, self.n_decisions = engine.end_minutes, engine.n_decisions
         self.grid_shape, self.flat_obs = check_grid_shape(grid_shape), bool(flat_obs)
         self._renderer = Renderer(render_mode, render_width, RENDER_FPS)
         self.render_mode = render_mode

@@ -23,8 +23,8 @@ import numpy as np
 
 from ..sim.io import atomic_path, atomic_write_text
 
-__all__ = ["ROW_KEYS", "row", "mean_sd", "format_p", "write_summary", "write_results",
-           "echo_table", "jsonable", "pyplot", "save_figure", "band"]
+__all__ = ["ROW_KEYS", "row", "mean_sd", "format_p", "format_times", "write_summary",
+           "write_results", "echo_table", "jsonable", "pyplot", "save_figure", "band"]
 
 #: Keys of every result row (the columns of ``summary.csv``).
 ROW_KEYS = ("id", "experiment", "claim", "measured", "criterion", "result", "p_value",
@@ -61,6 +61,11 @@ def format_p(p: float) -> str:
 # --------------------------------------------------------------------------
 # report files
 # --------------------------------------------------------------------------
+def format_times(times: Sequence[float]) -> str:
+    """Event times (minutes) as a comma-separated list, "none" for a run without one."""
+    return ", ".join("none" if not np.isfinite(t) else f"{t:.0f}" for t in times)
+
+
 def _table_csv(rows: Sequence[dict[str, Any]]) -> str:
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(ROW_KEYS), lineterminator="\n")

@@ -32,7 +32,7 @@ from ...checks import integer, number
 from ...runs import Observer, RunSpec, run
 from ...sim import DONOR, TRANSCONJUGANT
 from ..registry import Evaluation, Experiment, Task, register, run_seconds, seeds, select
-from ..report import pyplot, row, save_figure
+from ..report import format_times, pyplot, row, save_figure
 from ..stats import (
     contact_enrichment,
     first_transconjugant_time,
@@ -194,7 +194,7 @@ def evaluate(sizes: Sizes, results: Mapping[tuple[Any, ...], Any], out: Path) ->
     reps = select(results)
     m = _measure(reps)
     _draw(reps, m, sizes, out / FIGURE)
-    listed = ", ".join("none" if not np.isfinite(t) else f"{t:.0f}" for t in m["firsts"])
+    listed = format_times(m["firsts"])
     note = (f"**1. Conjugation dynamics.** First-transconjugant times (min), seeds "
             f"in order: {listed}. Final counts (mean over replicates): donors "
             f"{np.mean([r['counts']['donor'] for r in reps]):.0f}, recipients "

@@ -35,7 +35,7 @@ from ...runs import Observer, RunSpec, run
 from ...sim import DONOR, TRANSCONJUGANT
 from ...sim.simulator import Simulator
 from ..registry import Evaluation, Experiment, Task, register, run_seconds, seeds, select
-from ..report import mean_sd, pyplot, row, save_figure
+from ..report import format_times, mean_sd, pyplot, row, save_figure
 from ..stats import first_transconjugant_time, median_censored
 
 __all__ = ["Sizes", "FULL", "QUICK", "simulate", "tasks", "evaluate", "describe"]
@@ -219,8 +219,8 @@ def evaluate(sizes: Sizes, results: Mapping[tuple[Any, ...], Any], out: Path) ->
     reps = select(results)
     m = _measure(reps)
     _draw(reps, out / FIGURE)
-    note = ("**3. Oscillator.** First transconjugant (min) per seed: " + ", ".join(
-        "none" if not np.isfinite(t) else f"{t:.0f}" for t in m["firsts"]) + "; donors' x "
+    note = ("**3. Oscillator.** First transconjugant (min) per seed: "
+            + format_times(m["firsts"]) + "; donors' x "
         f"amplitude {mean_sd(m['amp'], 1)}; time-mean std across transconjugants "
         f"{mean_sd(m['t_std'], 1)}; share of samples with max x < 10 % of the amplitude "
         f"before / after the first transconjugant: {mean_sd(m['share_b'], 2)} / "
