@@ -15,6 +15,18 @@ each iteration takes:
   contact with its last impulse scaled by the ratio of the new step to the
   old, and a jump from 13 substeps to 1 kicked resting cells 13-fold
   (measured: 0.73 cell widths of overlap at 10x flow).
+
+**Rest.**  With damping below 1 and nothing moving the cells, resting
+velocities and the contact impulses that warm-start them decay geometrically
+(damping 0.3: a factor 0.786 per iteration) into subnormal floats, on which
+the CPU is about ten times slower: a colony that rests for a few thousand
+iterations made every pymunk step 10x slower (1.7 -> 11 ms at 900 cells).
+Every :func:`rest_interval` iterations the physics therefore sets to exactly 0
+every velocity component below :data:`REST_SPEED`, every angular velocity whose
+tip speed is below it, and every cached contact impulse that would change a
+birth-length cell's speed by less than it.  Such a speed moves a cell by less
+than ``REST_SPEED * pymunk_steps`` = 2e-16 lattice units per iteration, below
+the resolution of a coordinate larger than 2 (half an ulp).
 """
 
 from __future__ import annotations
@@ -30,7 +42,25 @@ if TYPE_CHECKING:
     from .flow import FlowField
     from .simulator import Simulator
 
-__all__ = ["Physics"]
+__all__ = ["Physics", "REST_SPEED", "rest_interval"]
+
+#: Speeds below this are set to exactly 0 (lattice units per pymunk time unit).
+REST_SPEED = 1e-15
+#: The most iterations between two rest passes.
+REST_EVERY_MAX = 256
+_SMALLEST_NORMAL = 2.2250738585072014e-308
+
+
+def rest_interval(damping: float, dt: float) -> int:
+    """Iterations between two rest passes: at most half the iterations that damping
+    (kept fraction per time unit) takes to shrink :data:`REST_SPEED` to the smallest
+    normal float, so that no speed becomes subnormal between passes; at most
+    :data:`REST_EVERY_MAX`."""
+    per_iteration = math.log(damping) * dt
+    if per_iteration >= 0.0:
+        return REST_EVERY_MAX
+    iterations = math.log(_SMALLEST_NORMAL / REST_SPEED) / per_iteration
+    return max(1, min(REST_EVERY_MAX, int(iterations // 2)))
 
 
 class Physics:
@@ -60,6 +90,8 @@ class Physics:
         self._fluid: np.ndarray | None = None  # fluid velocity at the cells, this iteration
         #: Rows the fluid does not push this iteration (flow compression guard).
         self._shielded: np.ndarray | None = None
+        #: Iterations between rest passes (see the module docstring).
+        self.rest_every = rest_interval(p.damping, p.pymunk_steps)
 
     def _pilus_substeps(self) -> int:
         sim, p = self.sim, self.sim.params
@@ -157,3 +189,6 @@ class Physics:
             self._fluid = self._shielded = None
         self.substeps_taken += sub
         self._substeps_now = sim.params.substeps
+        if (sim.iteration + 1) % self.rest_every == 0:
+            p = sim.params
+            world.stop_resting(REST_SPEED, 0.5 * p.length, REST_SPEED * p.bac_mass)

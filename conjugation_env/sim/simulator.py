@@ -386,7 +386,7 @@ class Simulator:
     # ======================================================================
     # The state as data
     # ======================================================================
-    def to_state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    def to_state(self, rebuild: bool = True) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         """The whole state as ``(meta, arrays)`` (see :mod:`.state`).
 
         Bit-identical continuation: pymunk keeps solver caches (contact impulses
@@ -396,7 +396,9 @@ class Simulator:
         that this simulator and one restored from the state continue bit for bit
         alike.  (A run that never takes its state differs from both slightly
         after that iteration: a rebuilt contact solver starts from fresh
-        warm-start impulses.)
+        warm-start impulses.)  ``rebuild=False`` leaves the live space alone: the
+        state is the same, but this simulator then continues from its own solver
+        caches, which a restored copy does not have.
         """
         from .. import __version__
 
@@ -427,7 +429,8 @@ class Simulator:
             "strain_growth": self.strain_growth.tolist(),
             "conjugations_by_strain": self.conjugations_by_strain.tolist(),
         }
-        self._rebuild_space(arrays)
+        if rebuild:
+            self._rebuild_space(arrays)
         return meta, arrays
 
     @classmethod

@@ -19,6 +19,7 @@ import math
 import numpy as np
 import pymunk
 import pymunk.batch as batch
+from pymunk._chipmunk import ffi as _ffi
 from pymunk._chipmunk import lib as _lib
 
 from .params import Parameters, rod_area
@@ -299,6 +300,45 @@ class World:
         rec[:, p0:p0 + 2] = xy
         rec[:, a0] = angle
         self._write(fields, rec)
+
+    def stop_resting(self, speed: float, arm: float, impulse: float) -> int:
+        """Set to exactly 0 every cell velocity component below ``speed``, every
+        angular velocity whose speed at ``arm`` from the centre is below it, and every
+        cached contact impulse (normal and tangential, the warm start of the next
+        step) below ``impulse``; returns how many values were zeroed.
+
+        Bodies are read and written in bulk; the impulses are reached one contact at
+        a time (Chipmunk has no bulk access to them), which is why the physics calls
+        this every few hundred iterations, not every one.
+        """
+        zeroed = 0
+        if self.bodies:
+            v, w = self.velocities(), self.angular_velocities()
+            slow_v = (np.abs(v) < speed) & (v != 0.0)
+            slow_w = (np.abs(w) * arm < speed) & (w != 0.0)
+            zeroed = int(slow_v.sum() + slow_w.sum())
+            if zeroed:
+                fields = BF.VELOCITY | BF.ANGULAR_VELOCITY
+                layout = batch.get_body_layout(fields)
+                rec = np.empty((len(self.bodies), layout.float_stride))
+                v0, w0 = layout[BF.VELOCITY][0], layout[BF.ANGULAR_VELOCITY][0]
+                rec[:, v0:v0 + 2] = np.where(slow_v, 0.0, v)
+                rec[:, w0] = np.where(slow_w, 0.0, w)
+                self._write(fields, rec)
+        arbiters: list = []
+        handle = _ffi.new_handle(arbiters)
+        _lib.cpSpaceEachCachedArbiter(self.space._space, _lib.ext_cpArbiterIteratorFunc, handle)
+        for arb in arbiters:
+            contacts = arb.contacts
+            for k in range(arb.count):
+                c = contacts[k]
+                if c.jnAcc != 0.0 and abs(c.jnAcc) < impulse:
+                    c.jnAcc = 0.0
+                    zeroed += 1
+                if c.jtAcc != 0.0 and abs(c.jtAcc) < impulse:
+                    c.jtAcc = 0.0
+                    zeroed += 1
+        return zeroed
 
     def step(self, substeps: int | None = None, dt: float | None = None) -> None:
         """Advance the physics in ``substeps`` equal pymunk steps (default: the
