@@ -1,7 +1,10 @@
 """Result rows, the report files and the figure helpers of the validation suite.
 
-A *result row* (:func:`row`) is one claim of the paper judged by one criterion:
-a dict with the keys :data:`ROW_KEYS` (the columns of ``summary.csv``).  The
+A *result row* (:func:`row`) is one claim judged by one criterion: a dict with
+the keys :data:`ROW_KEYS` (the columns of ``summary.csv``).  ``claim`` is the
+claim's own sentence, quoted where it is the paper's; ``source`` says where it
+comes from (a section or figure of the paper, the reference code's statistics,
+or ours).  The
 suite writes the rows of every experiment to ``summary.csv``, ``summary.md``
 (the table, the parameter notes, the measurement notes; :func:`write_summary`)
 and ``results.json`` (rows, sizes and every simulation's raw result;
@@ -23,20 +26,25 @@ import numpy as np
 
 from ..sim.io import atomic_path, atomic_write_text
 
-__all__ = ["ROW_KEYS", "row", "mean_sd", "format_p", "format_times", "write_summary",
-           "write_results", "echo_table", "jsonable", "pyplot", "save_figure", "band"]
+__all__ = ["ROW_KEYS", "README_COLUMNS", "row", "mean_sd", "format_p", "format_times",
+           "write_summary", "write_results", "echo_table", "jsonable", "pyplot",
+           "save_figure", "band", "read_summary", "readme_table"]
 
 #: Keys of every result row (the columns of ``summary.csv``).
-ROW_KEYS = ("id", "experiment", "claim", "measured", "criterion", "result", "p_value",
-            "replicates", "figure")
+ROW_KEYS = ("id", "experiment", "claim", "source", "measured", "criterion", "result",
+            "p_value", "replicates", "figure")
+#: The columns of the README's validation table (:func:`readme_table`).
+README_COLUMNS = ("id", "experiment", "claim", "source", "measured", "result")
 
 
 def row(rid: str, experiment: str, claim: str, measured: str, criterion: str, ok: bool,
-        p_value: float = math.nan, replicates: str = "", figure: str = "") -> dict[str, Any]:
+        p_value: float = math.nan, replicates: str = "", figure: str = "",
+        source: str = "") -> dict[str, Any]:
     """One result row: ``result`` is ``"PASS"`` when ``ok``, else ``"FAIL"``;
     ``p_value`` is left empty when it is not finite."""
-    return {"id": rid, "experiment": experiment, "claim": claim, "measured": measured,
-            "criterion": criterion, "result": "PASS" if bool(ok) else "FAIL",
+    return {"id": rid, "experiment": experiment, "claim": claim, "source": source,
+            "measured": measured, "criterion": criterion,
+            "result": "PASS" if bool(ok) else "FAIL",
             "p_value": "" if not np.isfinite(p_value) else float(p_value),
             "replicates": replicates, "figure": figure}
 
@@ -91,11 +99,12 @@ def write_summary(out: Path, rows: Sequence[dict[str, Any]], run_name: str,
              f"{sum(r['result'] == 'PASS' for r in rows)} PASS, "
              f"{sum(r['result'] == 'FAIL' for r in rows)} FAIL; wall time {elapsed:.0f} s. "
              "A FAIL is a claim this simulator does not reproduce under the stated criterion.",
-             "", "| id | experiment | paper's claim | measured | criterion | result |",
-             "|---|---|---|---|---|---|"]
+             "", "| id | experiment | claim | source | measured | criterion | result |",
+             "|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append("| " + " | ".join(_cell(r[k]) for k in (
-            "id", "experiment", "claim", "measured", "criterion")) + f" | **{r['result']}** |")
+            "id", "experiment", "claim", "source", "measured", "criterion"))
+            + f" | **{r['result']}** |")
     figures = sorted({r["figure"] for r in rows if r["figure"]})
     lines += ["", "Figures: " + ", ".join(f"[{f}]({f})" for f in figures), "",
               "## Parameter choices and deviations from the paper", ""]
@@ -127,6 +136,23 @@ def jsonable(v: Any) -> Any:
 def write_results(out: Path, raw: dict[str, Any]) -> None:
     """Write ``results.json`` (``raw`` through :func:`jsonable`) under ``out``."""
     atomic_write_text(out / "results.json", json.dumps(jsonable(raw), indent=1) + "\n")
+
+
+def read_summary(path: str | Path) -> list[dict[str, str]]:
+    """The rows of a ``summary.csv`` written by :func:`write_summary`."""
+    with open(path, newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+def readme_table(rows: Sequence[dict[str, Any]]) -> str:
+    """The README's validation table of ``rows`` (:data:`README_COLUMNS`; the result
+    in bold), as Markdown lines ending in a newline."""
+    lines = ["| " + " | ".join(README_COLUMNS) + " |",
+             "|" + "---|" * len(README_COLUMNS)]
+    for r in rows:
+        cells = [_cell(r[k]) for k in README_COLUMNS[:-1]] + [f"**{r['result']}**"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def echo_table(rows: Sequence[dict[str, Any]], echo: Callable[[str], Any]) -> None:

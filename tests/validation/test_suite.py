@@ -65,7 +65,7 @@ def test_tiny_run_files(tiny_run):
     assert [t["id"] for t in table] == [r["id"] for r in rows]
     assert list(table[0]) == list(ROW_KEYS)
     md = (out / "summary.md").read_text(encoding="utf-8")
-    assert "| id | experiment | paper's claim | measured | criterion | result |" in md
+    assert "| id | experiment | claim | source | measured | criterion | result |" in md
     assert "Parameter choices and deviations" in md and "iterations per" in md
     assert md.count("**PASS**") + md.count("**FAIL**") == len(rows)
     raw = json.loads((out / "results.json").read_text(encoding="utf-8"))
