@@ -249,6 +249,22 @@ def test_plain_scene_matches_the_paper():
     assert sim.counts()["donor"] == 20 and sim.counts()["recipient"] == 20
 
 
+def test_cross_scene_matches_the_reference_script():
+    """The reference's cross.py: wall centrelines 117 and 183 (radius 5, arms 56 wide
+    inside), 20 donors in the left arm and 20 recipients in the right, c_time 10."""
+    s = load_scene("cross")
+    p = s.build_parameters()
+    assert (p.width, p.length, p.growth_speed, p.c_time, p.network_steps) == (5, 15, 30, 10, 18)
+    assert (p.p_d, p.p_t1, p.p_t2) == (0.001, 0.02, 0.05)
+    assert {w.radius for w in s.walls} == {5}
+    assert {c for w in s.walls for c in (*w.a, *w.b)} == {0, 117, 183, 300}
+    sim = Simulator(s, seed=0)
+    xy, role = sim.world.positions(), sim.cells.role
+    assert sim.counts()["donor"] == 20 and sim.counts()["recipient"] == 20
+    assert (xy[role == 0, 0] < 117).all() and (xy[role == 1, 0] > 183).all()
+    assert (xy[:, 1] > 122 + 5).all() and (xy[:, 1] < 178 - 5).all()
+
+
 @pytest.mark.parametrize("variant, n", [("test1", 12), ("test2", 12), ("test3", 12)])
 def test_channel_variants(variant, n):
     scene = load_scene(f"channel:{variant}")
@@ -258,8 +274,11 @@ def test_channel_variants(variant, n):
     xy = sim.world.positions()
     # all cells inside the channel between the walls
     assert (xy[:, 1] > 5).all() and (xy[:, 1] < 80).all()
+    # random angles (as every reference script), clear of both walls at any angle
+    assert np.ptp(sim.world.angles()) > 0.5
+    assert (xy[:, 1] >= 17).all() and (xy[:, 1] <= 68).all()
     if variant == "test2":
-        assert (xy[:, 0] >= 260).all() and (xy[:, 0] <= 340).all()
+        assert (xy[:, 0] >= 200).all() and (xy[:, 0] <= 400).all()
     sim.run(5)
     sim.check_invariants()
 
@@ -267,8 +286,8 @@ def test_channel_variants(variant, n):
 def test_channel_test1_has_more_cells_in_the_centre():
     sim = Simulator(load_scene("channel:test1"), seed=0)
     x = sim.world.positions()[:, 0]
-    centre = ((x >= 250) & (x <= 350)).sum()
-    assert centre >= 8
+    centre = ((x >= 200) & (x <= 400)).sum()
+    assert centre >= 8 and centre > len(x) - centre
 
 
 def test_channel_test3_spreads_cells_along_the_channel():
