@@ -150,3 +150,78 @@ def mean_greater_than_zero(a: Sequence[float]) -> float:
 def significant(p: float) -> bool:
     """Whether a p-value is below :data:`ALPHA` (NaN: not significant)."""
     return bool(np.isfinite(p) and p < ALPHA)
+
+
+# --------------------------------------------------------------------------
+# paired controls, shares over replicates, slopes and oscillations
+# (the conjugation, channel and oscillator experiments)
+# --------------------------------------------------------------------------
+__all__ += ["paired_greater", "share_above", "ols_slope", "mean_crossings"]
+
+
+def paired_greater(a: Sequence[float], b: Sequence[float]) -> dict[str, float]:
+    """One-sided Wilcoxon signed-rank test for ``a > b`` on paired values (the
+    same seed in two conditions).  Pairs with a NaN are dropped, and so are
+    equal pairs (``zero_method="wilcox"``).  Returns ``n_pairs`` (finite
+    pairs), ``n`` (those that differ), ``n_greater`` (those with a > b) and
+    ``p`` (NaN without a pair that differs)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.shape != b.shape:
+        raise ValueError(f"paired_greater: {a.size} and {b.size} values; expected pairs")
+    finite = np.isfinite(a) & np.isfinite(b)
+    d = a[finite] - b[finite]
+    nz = d[d != 0]
+    p = (math.nan if len(nz) == 0 else
+         float(stats.wilcoxon(nz, alternative="greater", zero_method="wilcox").pvalue))
+    return {"n_pairs": float(len(d)), "n": float(len(nz)),
+            "n_greater": float(np.count_nonzero(nz > 0)), "p": p}
+
+
+def share_above(hits: Sequence[float], trials: Sequence[float], threshold: float,
+                rng: np.random.Generator | int = 0, n_boot: int = 9999) -> dict[str, float]:
+    """Is the pooled share ``sum(hits) / sum(trials)`` over replicates above
+    ``threshold`` (a fraction in [0, 1])?  One-sided replicate bootstrap:
+    resample the replicates with replacement ``n_boot`` times; ``p`` = (1 +
+    resamples whose pooled share <= threshold) / (1 + n_boot).  Replicates
+    without a trial are dropped; share and p are NaN without any trial."""
+    hits, trials = np.asarray(hits, dtype=float), np.asarray(trials, dtype=float)
+    if hits.shape != trials.shape or np.any(hits > trials) or np.any(hits < 0):
+        raise ValueError("share_above: expected 0 <= hits <= trials, one pair per replicate")
+    if not 0.0 <= threshold <= 1.0:
+        raise ValueError(f"share_above: threshold={threshold!r}: expected a fraction in "
+                         "[0, 1]")
+    keep = trials > 0
+    hits, trials = hits[keep], trials[keep]
+    if len(trials) == 0:
+        return {"share": math.nan, "p": math.nan, "hits": 0.0, "trials": 0.0,
+                "replicates": 0.0}
+    rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
+    pick = rng.integers(0, len(trials), size=(n_boot, len(trials)))
+    boot = hits[pick].sum(axis=1) / trials[pick].sum(axis=1)
+    return {"share": float(hits.sum() / trials.sum()),
+            "p": (1 + int(np.count_nonzero(boot <= threshold))) / (1 + n_boot),
+            "hits": float(hits.sum()), "trials": float(trials.sum()),
+            "replicates": float(len(trials))}
+
+
+def ols_slope(x: Sequence[float], y: Sequence[float]) -> float:
+    """Least-squares slope of ``y`` against ``x`` over the finite pairs (NaN with
+    fewer than two distinct ``x``)."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    keep = np.isfinite(x) & np.isfinite(y)
+    x, y = x[keep], y[keep]
+    if len(x) < 2 or np.ptp(x) == 0:
+        return math.nan
+    x0 = x - x.mean()
+    return float(x0 @ (y - y.mean()) / (x0 @ x0))
+
+
+def mean_crossings(series: Sequence[float]) -> int:
+    """How many times the finite values of ``series`` cross their own mean (an
+    oscillation of k full periods crosses it about 2k times; 0 for a constant)."""
+    s = _finite(series)
+    if len(s) < 2 or np.ptp(s) == 0:
+        return 0
+    side = np.sign(s - s.mean())
+    side = side[side != 0]
+    return int(np.count_nonzero(side[1:] != side[:-1]))

@@ -19,7 +19,7 @@ TINY = {"conjugation": {"replicates": 1, "minutes": 80, "n_permutations": 49},
         "geometry": {"pipe_replicates": 1, "trap_replicates": 1, "pipe_minutes": 60,
                      "trap_minutes": 60}}
 SHIPPED = ("conjugation", "channel", "oscillator", "mixing", "geometry")
-EXPECTED_IDS = ["1a", "1b", "1c", "2a", "2b", "2c", "3a", "3b", "3c", "3d",
+EXPECTED_IDS = ["1a", "1b", "1d", "1e", "2a", "2b", "2c", "3a", "3b", "3c", "3d",
                 "4a", "4b", "4c", "4d", "S4e", "S4f", "5a", "5b", "5c", "5d", "5e", "5f"]
 FIGURES = ("conjugation_dynamics.png", "channel.png", "oscillator.png", "mixing.png",
            "geometry.png")
@@ -72,7 +72,7 @@ def test_tiny_run_files(tiny_run):
     assert raw["config"]["name"] == "custom" and raw["seed_base"] == 3
     assert raw["config"]["experiments"] == list(SHIPPED)
     assert raw["config"]["sizes"]["mixing"]["mix_at"] == 40
-    assert len(raw["results"]) == (1 + 3 + 1 + 6 + 5)
+    assert len(raw["results"]) == (3 + 3 + 1 + 6 + 5)
     assert {r["key"][0] for r in raw["results"]} == set(SHIPPED)
     text = "\n".join(lines)
     assert "estimated" in text and all(r["id"] in text for r in rows)
@@ -85,7 +85,7 @@ def test_single_experiment_and_pool(tmp_path: Path):
                           experiments=("conjugation",), sizes=sizes)
     serial = run_validation(False, tmp_path / "b", 11, echo=lambda s: None, workers=1,
                             experiments=("conjugation",), sizes=sizes)
-    assert [r["id"] for r in rows] == ["1a", "1b", "1c"]
+    assert [r["id"] for r in rows] == ["1a", "1b", "1d", "1e"]
     assert rows == serial
 
 
@@ -94,7 +94,7 @@ def test_run_sizes_and_estimate():
     assert full.name == "full" and quick.name == "quick"
     assert full.sizes["mixing"].replicates == 15
     assert quick.sizes["mixing"].replicates < full.sizes["mixing"].replicates
-    assert len(full.tasks(0)) == 222
+    assert len(full.tasks(0)) == 318
     tiny = make_plan(sizes=TINY, experiments=SHIPPED)
     assert quick.estimate_seconds() < 4 * 60
     assert tiny.estimate_seconds() < quick.estimate_seconds() < full.estimate_seconds()

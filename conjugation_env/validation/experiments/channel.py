@@ -1,33 +1,65 @@
-"""2. Channel biomechanics (``channel:test1/test2/test3``, the paper's width 5,
-length 24, growth_speed 30; 600 min; samples every 10 min).
+"""2. Channel biomechanics (``channel:test1/test2/test3``: a channel 600 x 75 open
+at both ends, one strain, no plasmid).
 
-* 2a density (monitored central third, area fraction) rises: the mean
-  over the last 20 % of the run exceeds the mean over the first 10 % in
-  every replicate of every placement, and pooled one-sided Welch p < 0.05.
-* 2b velocity grows toward the open ends: the least-squares slope of the
-  axial speed against the distance from the channel centre (1/min; > 0 =
-  faster toward the ends, i.e. the paper's negative gradient "w.r.t. the
-  centre" convention reversed) averaged over the samples once the channel is
-  full (the first sample whose density reaches 80 % of the run's maximum).
-  PASS if the mean over replicates is > 0 for each placement and a pooled
-  one-sample t-test (per-replicate means) gives p < 0.05.
-  DEVIATION: the speed is measured from the displacement of tracked cells
-  (same ids) over 2 min after each sample (the first iteration at or after
-  2 min: 15 iterations, 2.08 min, at 7.2 iterations per minute)
-  (:func:`conjugation_env.sim.metrics.velocity_gradient_since`), because the
-  body velocities are identically zero in this model: cells move only by
-  pymunk's positional (bias) correction of overlaps created by growth, which
-  Chipmunk does not keep in the body velocity (the metrics'
-  ``velocity_gradient`` column is measured the same way, from displacements
-  between samples).
-* 2c ordering (mean |cos| of the angle to the channel axis) rises over
-  time: the mean over the last 20 % of the run exceeds the mean over an
-  early window, in every placement (mean over replicates), pooled Welch
-  p < 0.05.  DEVIATION: the shipped scene places every cell along the axis
-  (orientation 0), so the order is 1 at t = 0 by construction; the early
-  window is therefore the 60 min after the population first reaches four
-  times its initial count (two doublings: the imposed initial alignment is
-  gone), not t = 0.  The comparison with t = 0 is printed in the notes.
+Claims (paper, Results: Biomechanical properties, Fig. 2D-I):
+
+* "Density graphs (Figures 2D and 2E) show the increasing curve as the
+  channel becomes more populated (results vary depending on which area is
+  considered for monitoring)."
+* "Velocity gradients (Figures 2F and 2G) depict the differential velocity
+  across the longitudinal axis of the channel with respect to the centre (we
+  see negative values when the cells in the centre move faster than the
+  rest)."
+* "As time increases, we see that the cells tend to align themselves."
+
+Set-up: the paper's parameters ("width=5, length=24, growth_speed=30"; Gt =
+720 iterations = 100 min, 7.2 iterations per minute) and placements ("test1,
+with more cells observed in the centre than at the edges; test2 with all
+cells initially in the centre; test3 with all cells homogeneously spread
+along the channel"), 12 cells each at random angles as in every reference
+script (counts, regions and the channel's size are the scene's, ours: see
+``scenes/channel.toml``); density monitored in the central third (area
+fraction); 600 min, a sample every 10 min.  The paper's text gives no
+magnitude for any of the three, and the reference code's pipe is another
+set-up (65 high, length 15), so its figures are context only.
+
+Criteria (decided before the runs; the plateau window is the last quarter of
+the run, 450-600 min in the full run):
+
+* 2a the density rises, and saturates once the channel is full (ours: a
+  channel that fills stops filling).  PASS if, for each placement: the mean
+  density over the plateau exceeds that over the first 10 % of the run in
+  every replicate (pooled one-sided Welch p < 0.05); the channel is full
+  before the plateau starts (the first sample at >= 80 % of the plateau's
+  density, in every replicate); and over the plateau the replicates' mean
+  density drifts by less than 5 % of its level (least-squares slope x the
+  plateau's length).  A frozen colony fails the first, one that keeps
+  compressing the second and third.
+* 2b the velocity differential along the axis is the colony's growth (ours:
+  mass balance).  In a full channel that washes out at both ends, cells move
+  out from the centre with axial speed v_x = a + b (x - 300); where the
+  density is steady, the outflow of a stretch of channel equals the growth
+  inside it, so b = mu, the growth rate of the cells' area there (1/min): a
+  frozen colony, or one that grows without pushing its cells out, fails.
+  Both over the plateau, on windows of 5 growth periods (150 iterations,
+  20.8 min: whole periods, so that every window holds the same growth
+  steps) from each sample, for the cells with |x - 300| < 250 at the
+  window's start (the reference's ``vel_b`` region): b, one least-squares
+  fit per replicate over the displacements of the cells alive at both ends
+  (a grown cell is the same cell, daughters are new cells); mu, the mean
+  over windows of ln(area of their living descendants / their area) / 20.8
+  min.  PASS if, for each placement, mean b / mean mu lies in [0.7, 1.3].
+  Context: the reference pipe gives b = 0.0030/min against a production
+  rate of 0.0034-0.0038 cells per cell per minute over the whole channel at
+  600-900 min (ratio about 0.8).  Our sign: b > 0 when cells move faster
+  toward the ends (the paper plots the differential relative to the
+  centre).
+* 2c cells align over time: the ordering, mean |cos| of the angle to the
+  axis (random angles: 2/pi = 0.637), from t = 0 (random angles) to the last
+  20 % of the run.  PASS if it rises in every replicate of every placement
+  and a pooled one-sided paired Wilcoxon test gives p < 0.05.  Context: the
+  reference pipe rises in 12 of 12 replicates, from 0.54-0.74 at t = 0 to
+  0.79-0.92 at 600 min.
 """
 
 from __future__ import annotations
@@ -42,11 +74,12 @@ import numpy as np
 
 from ...checks import integer, number
 from ...runs import Observer, RunSpec, run, sample_iteration
-from ...sim.metrics import Positions, sample_metrics, tracked_positions, velocity_gradient_since
+from ...sim.metrics import Positions, matched_centres, sample_metrics, tracked_positions
+from ...sim.params import rod_area
 from ...sim.simulator import Simulator
 from ..registry import Evaluation, Experiment, Task, register, run_seconds, seeds, select
-from ..report import band, pyplot, row, save_figure
-from ..stats import mean_greater_than_zero, significant, welch_greater
+from ..report import band, mean_sd, pyplot, row, save_figure
+from ..stats import ols_slope, paired_greater, significant, welch_greater
 
 __all__ = ["Sizes", "FULL", "QUICK", "PLACEMENTS", "simulate", "tasks", "evaluate",
            "describe"]
@@ -54,53 +87,118 @@ __all__ = ["Sizes", "FULL", "QUICK", "PLACEMENTS", "simulate", "tasks", "evaluat
 PLACEMENTS = ("test1", "test2", "test3")
 FIGURE = "channel.png"
 #: Seconds for a run of so many simulated minutes on an idle 2-core machine.
-REFERENCE_COST = (1.8, 600.0)
+REFERENCE_COST = (0.6, 600.0)
 #: Metrics kept at every sample.
-SAMPLED = ("minutes", "total", "density", "order_cos", "order_nematic", "velocity_gradient")
-#: Per-replicate measures of :func:`_replicate_measures`.
-MEASURES = ("dens_early", "dens_late", "vg", "ord_early", "ord_late", "ord0", "t_full", "t_4x")
+SAMPLED = ("minutes", "total", "washed_out", "density", "order_cos", "order_nematic")
+#: Fractions of the run: the plateau (last quarter), the early density window
+#: (first 10 %) and the late ordering window (last 20 %).
+PLATEAU, EARLY, LATE = 0.25, 0.10, 0.20
+#: A channel is full at its first sample with this share of the plateau's density.
+FULL_SHARE = 0.8
+#: Largest drift of the density over the plateau, as a share of its level.
+DRIFT = 0.05
+#: Accepted range of b / mu (mass balance, ±30 %).
+BALANCE = (0.7, 1.3)
+#: Growth periods (``growth_speed`` iterations each) per displacement window.
+PERIODS = 5
+#: Half-width (lattice units) about the centre of the cells in the velocity fit.
+FIT_HALF_WIDTH = 250.0
+#: Bin edges (lattice units along the axis) of the velocity profile (figure).
+PROFILE_BINS = np.linspace(0.0, 600.0, 13)
 EXPERIMENT_TEXT = "channel biomechanics (channel:test1-3)"
+SOURCE = "paper, Results: Biomechanical properties (Fig. 2{})"
 
 
 @dataclass(frozen=True)
 class Sizes:
-    """``replicates``: runs per placement; ``minutes``: simulated minutes per run;
-    ``sample``: minutes between samples; ``window``: minutes over which a
-    sample's displacement speeds are measured (the run goes on that long past
-    ``minutes``)."""
+    """``replicates``: runs per placement; ``minutes``: simulated minutes per run
+    (the run goes on one displacement window past it); ``sample``: minutes
+    between samples."""
 
-    replicates: int = 8
+    replicates: int = 12
     minutes: float = 600.0
     sample: float = 10.0
-    window: float = 2.0
 
     def __post_init__(self) -> None:
         integer("channel replicates", self.replicates, lo=1)
-        for name in ("minutes", "sample", "window"):
+        for name in ("minutes", "sample"):
             number(f"channel {name}", getattr(self, name), lo=0, lo_open=True,
                    unit="minutes")
 
 
 FULL = Sizes()
-QUICK = Sizes(replicates=2)
+QUICK = Sizes(replicates=3)
 
 
-def simulate(placement: str, seed: int, minutes: float, interval: float,
-             window: float) -> dict[str, Any]:
-    """One replicate: the :data:`SAMPLED` metrics every ``interval`` minutes and
-    ``vg_disp``, each sample's velocity gradient from the displacements over the
-    next ``window`` minutes (1/min; the window ends
-    :func:`~conjugation_env.runs.sample_iteration` of ``window`` iterations later,
-    at least one)."""
+class _Displacements:
+    """Each plateau sample's cells within :data:`FIT_HALF_WIDTH` of the centre,
+    followed ``w`` iterations on: the axial positions (window midpoints) and speeds
+    (lattice units per minute) of those alive at both ends, and the growth rate
+    of the cell area of all their descendants (1/min; :func:`_area_growth`)."""
+
+    def __init__(self, w: int, w_minutes: float, centre: float) -> None:
+        self.w, self.w_minutes, self.centre = w, w_minutes, centre
+        self.pending: dict[int, tuple[Positions, np.ndarray]] = {}
+        self.x: list[np.ndarray] = []
+        self.v: list[np.ndarray] = []
+        self.growth: list[float] = []
+
+    def start(self, sim: Simulator) -> None:
+        pos = tracked_positions(sim)
+        inside = np.abs(pos.xy[:, 0] - self.centre) < FIT_HALF_WIDTH
+        order = np.argsort(sim.cells.id)
+        area = _areas(sim)[order]
+        self.pending[sim.iteration + self.w] = (
+            Positions(pos.ids[inside], pos.xy[inside], pos.minutes), area[inside])
+
+    def __call__(self, sim: Simulator) -> None:
+        started = self.pending.pop(sim.iteration, None)
+        if started is None:
+            return
+        previous, area0 = started
+        xy0, xy1 = matched_centres(previous, sim)
+        self.x.append(0.5 * (xy0[:, 0] + xy1[:, 0]) - self.centre)
+        self.v.append((xy1[:, 0] - xy0[:, 0]) / self.w_minutes)
+        self.growth.append(_area_growth(previous.ids, area0, sim) / self.w_minutes)
+
+
+def _areas(sim: Simulator) -> np.ndarray:
+    """Each living cell's area (lattice units squared), in row order."""
+    p = sim.params
+    return np.asarray(rod_area(p.width, p.length + sim.cells.elongation), dtype=float)
+
+
+def _area_growth(ids0: np.ndarray, area0: np.ndarray, sim: Simulator) -> float:
+    """ln(area of the living descendants of the cells ``ids0`` / their area
+    ``area0`` then): the cells alive now are traced back through the ledger's
+    parents to a cell of ``ids0`` (NaN without area then)."""
+    if len(ids0) == 0 or area0.sum() <= 0:
+        return math.nan
+    parent = sim.ledger.column("parent")
+    anc = sim.cells.id.copy()
+    newest = ids0.max()
+    for _ in range(64):  # generations since then (a few in 20 minutes)
+        later = anc > newest
+        if not later.any():
+            break
+        anc[later] = parent[anc[later]]
+    mine = np.isin(anc, ids0)
+    return float(math.log(_areas(sim)[mine].sum() / area0.sum())) if mine.any() else math.nan
+
+
+def simulate(placement: str, seed: int, minutes: float, interval: float) -> dict[str, Any]:
+    """One replicate: the :data:`SAMPLED` metrics every ``interval`` minutes; over
+    the plateau's displacement windows, the velocity slope ``b`` (1/min), the
+    mean growth rate ``mu`` of the fitted cells' area (1/min) and the binned mean
+    axial speed (``profile``, lattice units/min, per :data:`PROFILE_BINS`)."""
     spec = RunSpec(f"channel:{placement}", seed=seed, minutes=minutes)
     sim = spec.simulator()
     p = sim.params
-    w = max(1, sample_iteration(p, window))  # iterations from a sample to its window's end
-    w_minutes = w / p.iterations_per_minute
-    out: dict[str, list[float]] = {k: [] for k in (*SAMPLED, "vg_disp")}
-    pending: dict[int, tuple[int, Positions]] = {}  # window end -> (sample, centres)
-    end = spec.end_iteration(sim)
-    last = min(end, sample_iteration(p, minutes))  # the run goes on for the last window
+    w = PERIODS * p.growth_speed
+    disp = _Displacements(w, w / p.iterations_per_minute, sim.scene.width / 2)
+    out: dict[str, list[float]] = {k: [] for k in SAMPLED}
+    last = sample_iteration(p, minutes)
+    plateau_start = sample_iteration(p, (1 - PLATEAU) * minutes)
 
     def sample(s: Simulator) -> None:
         if s.iteration > last:
@@ -108,23 +206,28 @@ def simulate(placement: str, seed: int, minutes: float, interval: float,
         m = sample_metrics(s)
         for k in SAMPLED:
             out[k].append(float(m[k]))
-        out["vg_disp"].append(math.nan)
-        pending[s.iteration + w] = (len(out["vg_disp"]) - 1, tracked_positions(s))
+        if s.iteration >= plateau_start:
+            disp.start(s)
 
-    def window_end(s: Simulator) -> None:
-        if s.iteration in pending:
-            k, previous = pending.pop(s.iteration)
-            out["vg_disp"][k] = velocity_gradient_since(previous, s, w_minutes)
-
-    run(sim, [Observer(sample, minutes=interval), Observer(window_end, iterations=1)],
-        until=end + w)
-    return {"seed": seed, "placement": placement, **{k: np.asarray(v) for k, v in out.items()}}
+    run(sim, [Observer(sample, minutes=interval), Observer(disp, iterations=1)],
+        until=max(spec.end_iteration(sim), last) + w)
+    x = np.concatenate(disp.x) if disp.x else np.zeros(0)
+    v = np.concatenate(disp.v) if disp.v else np.zeros(0)
+    bins = np.digitize(x + disp.centre, PROFILE_BINS) - 1
+    n_bins = len(PROFILE_BINS) - 1
+    counts = np.bincount(bins, minlength=n_bins)[:n_bins]
+    sums = np.bincount(bins, weights=v, minlength=n_bins)[:n_bins]
+    profile = np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+    return {"seed": seed, "placement": placement, "b": ols_slope(x, v),
+            "mu": float(np.nanmean(disp.growth)) if np.isfinite(disp.growth).any()
+            else math.nan, "n_displacements": len(x), "profile": profile,
+            **{k: np.asarray(val) for k, val in out.items()}}
 
 
 def tasks(sizes: Sizes, seed_base: int) -> list[Task]:
     """One task per placement and replicate, keyed ``(placement, seed)``."""
     return [Task((pl, s), simulate, dict(placement=pl, seed=s, minutes=sizes.minutes,
-                                         interval=sizes.sample, window=sizes.window),
+                                         interval=sizes.sample),
                  run_seconds(REFERENCE_COST, sizes.minutes))
             for pl in PLACEMENTS for s in seeds(seed_base, sizes.replicates)]
 
@@ -132,134 +235,166 @@ def tasks(sizes: Sizes, seed_base: int) -> list[Task]:
 # --------------------------------------------------------------------------
 # evaluation
 # --------------------------------------------------------------------------
-def _window_mean(t: np.ndarray, y: np.ndarray, lo: float, hi: float) -> float:
-    """Mean of the finite ``y`` with ``lo <= t <= hi`` (NaN if none)."""
-    sel = (t >= lo - 1e-9) & (t <= hi + 1e-9) & np.isfinite(y)
-    return float(np.mean(y[sel])) if sel.any() else math.nan
+def _window(t: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """The samples with ``lo <= t <= hi`` (minutes)."""
+    return (t >= lo - 1e-9) & (t <= hi + 1e-9)
+
+
+def _mean(y: np.ndarray) -> float:
+    return float(np.nanmean(y)) if np.isfinite(y).any() else math.nan
 
 
 def _replicate_measures(r: dict[str, Any], minutes: float) -> dict[str, float]:
-    """Early and late density and ordering, the mean velocity gradient once full,
-    the time the channel is full and the time the population reached 4x."""
-    t, T = r["minutes"], minutes
-    full = np.flatnonzero(r["density"] >= 0.8 * np.nanmax(r["density"]))
-    t_full = float(t[full[0]]) if len(full) else math.nan
-    after = t >= t_full if np.isfinite(t_full) else np.zeros(len(t), dtype=bool)
-    vg = r["vg_disp"][after]
-    grown = np.flatnonzero(r["total"] >= 4 * r["total"][0])
-    t4 = float(t[grown[0]]) if len(grown) else math.nan
-    return {"dens_early": _window_mean(t, r["density"], 0, 0.1 * T),
-            "dens_late": _window_mean(t, r["density"], 0.8 * T, T),
-            "vg": float(np.nanmean(vg)) if np.isfinite(vg).any() else math.nan,
-            "ord_early": (_window_mean(t, r["order_cos"], t4, t4 + 60) if np.isfinite(t4)
-                          else math.nan),
-            "ord_late": _window_mean(t, r["order_cos"], 0.8 * T, T),
-            "ord0": float(r["order_cos"][0]), "t_full": t_full, "t_4x": t4}
+    """Early and plateau density, the time the channel is full, the production
+    rate mu and the velocity slope b over the plateau, ordering at t = 0 and late."""
+    t, dens = r["minutes"], r["density"]
+    p0 = (1 - PLATEAU) * minutes
+    plat = _window(t, p0, minutes)
+    plateau = _mean(dens[plat])
+    full = np.flatnonzero(dens >= FULL_SHARE * plateau)
+    k0, k1 = (np.flatnonzero(plat)[[0, -1]] if plat.any() else (0, 0))
+    made = r["total"] + r["washed_out"]  # cells produced since t = 0, plus the initial
+    span, n_mean = t[k1] - t[k0], float(np.mean(r["total"][plat])) if plat.any() else 0.0
+    prod = (made[k1] - made[k0]) / (n_mean * span) if span > 0 and n_mean > 0 else math.nan
+    return {"dens_early": _mean(dens[_window(t, 0, EARLY * minutes)]),
+            "plateau": plateau, "t_full": float(t[full[0]]) if len(full) else math.nan,
+            "full_early": float(len(full) > 0 and t[full[0]] < p0),
+            "mu": float(r["mu"]), "b": float(r["b"]), "ord0": float(r["order_cos"][0]),
+            "prod": float(prod), "n_start": float(r["total"][k0]), "n_end": float(r["total"][k1]),
+            "washed": float(r["washed_out"][k1] - r["washed_out"][k0]),
+            "ord_late": _mean(r["order_cos"][_window(t, (1 - LATE) * minutes, minutes)]),
+            "nem_late": _mean(r["order_nematic"][_window(t, (1 - LATE) * minutes, minutes)])}
 
 
 def _per_placement(runs: dict[str, list[dict[str, Any]]], minutes: float
-                   ) -> dict[str, dict[str, list[float]]]:
-    """``{placement: {measure: [value per replicate]}}``."""
-    per: dict[str, dict[str, list[float]]] = {}
+                   ) -> dict[str, dict[str, np.ndarray]]:
+    """``{placement: {measure: values per replicate}}`` plus the placement's
+    density drift over the plateau (``drift``, a share of the plateau's level)."""
+    per: dict[str, dict[str, np.ndarray]] = {}
     for pl, reps in runs.items():
-        d = per.setdefault(pl, {k: [] for k in MEASURES})
-        for r in reps:
-            for k, v in _replicate_measures(r, minutes).items():
-                d[k].append(v)
+        if not reps:
+            continue
+        ms = [_replicate_measures(r, minutes) for r in reps]
+        d = {k: np.array([m[k] for m in ms], dtype=float) for k in ms[0]}
+        t = reps[0]["minutes"]
+        n = min(len(r["density"]) for r in reps)
+        mean_dens = np.mean([r["density"][:n] for r in reps], axis=0)
+        plat = _window(t[:n], (1 - PLATEAU) * minutes, minutes)
+        level = _mean(mean_dens[plat])
+        span = PLATEAU * minutes
+        d["drift"] = np.array(abs(ols_slope(t[:n][plat], mean_dens[plat])) * span / level
+                              if level > 0 else math.nan)
+        per[pl] = d
     return per
 
 
-def _draw(runs: dict[str, list[dict[str, Any]]], sizes: Sizes, path: Path) -> None:
-    """Density, velocity gradient and ordering over time, per placement."""
+def _draw(runs: dict[str, list[dict[str, Any]]], per: dict[str, dict[str, np.ndarray]],
+          sizes: Sizes, path: Path) -> None:
+    """Density and ordering over time, the plateau's axial speed profile, and b
+    against mu per replicate."""
     plt = pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
+    fig, axes = plt.subplots(1, 4, figsize=(19, 4))
+    p0 = (1 - PLATEAU) * sizes.minutes
+    mids = 0.5 * (PROFILE_BINS[1:] + PROFILE_BINS[:-1])
     for pl, reps in runs.items():
         if not reps:
             continue
         t = reps[0]["minutes"]
         band(axes[0], t, [r["density"] for r in reps], pl)
-        band(axes[1], t, [r["vg_disp"] for r in reps], pl)
-        band(axes[2], t, [r["order_cos"] for r in reps], pl)
+        band(axes[1], t, [r["order_cos"] for r in reps], pl)
+        axes[2].plot(mids, np.nanmean([r["profile"] for r in reps], axis=0), "o-", label=pl)
+        axes[3].plot(per[pl]["mu"], per[pl]["b"], "o", label=pl)
+    axes[0].axvspan(p0, sizes.minutes, color="grey", alpha=0.15, label="plateau window")
     axes[0].set(xlabel="minutes", ylabel="density (area fraction, central third)",
                 title="density")
-    axes[1].axhline(0, color="k", lw=0.6)
-    axes[1].set(xlabel="minutes", ylabel="d|v_axis|/d(distance from centre) (1/min)",
-                title="velocity gradient (from displacements)")
-    axes[2].set(xlabel="minutes", ylabel="mean |cos| to the axis", title="ordering")
+    axes[1].axhline(2 / math.pi, color="k", lw=0.6, ls=":", label="random angles (2/pi)")
+    axes[1].set(xlabel="minutes", ylabel="mean |cos| to the axis", title="ordering")
+    axes[2].axhline(0, color="k", lw=0.6)
+    axes[2].set(xlabel="x (lattice units)", ylabel="mean axial speed (units/min)",
+                title=f"axial speed over the plateau ({PERIODS} growth periods)")
+    lim = np.nanmax([np.nanmax(per[pl]["mu"]) for pl in per] + [1e-3]) * 1.4
+    xs = np.array([0.0, lim])
+    axes[3].plot(xs, xs, color="k", lw=0.8, label="b = mu (mass balance)")
+    axes[3].fill_between(xs, BALANCE[0] * xs, BALANCE[1] * xs, color="grey", alpha=0.15,
+                         label="criterion ±30 %")
+    axes[3].set(xlabel="production rate mu (1/min)", ylabel="velocity slope b (1/min)",
+                title="mass balance over the plateau", xlim=(0, lim), ylim=(0, lim))
     for ax in axes:
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=7)
     fig.suptitle(f"channel (mean ± sd over {sizes.replicates} replicates)")
     fig.tight_layout()
     save_figure(fig, path)
 
 
-def _note(per: dict[str, dict[str, list[float]]], vg_means: dict[str, float],
-          ord_e: dict[str, float], ord_l: dict[str, float]) -> str:
-    return "**2. Channel.** Per placement (mean over replicates): " + "; ".join(
-        f"{pl}: density {np.nanmean(per[pl]['dens_early']):.2f} -> "
-        f"{np.nanmean(per[pl]['dens_late']):.2f}, full at "
-        f"{np.nanmean(per[pl]['t_full']):.0f} min, velocity gradient {vg_means[pl]:.2e}/min"
-        f", order at t=0 "
-        f"{np.nanmean(per[pl]['ord0']):.3f}, early window from "
-        f"{np.nanmean(per[pl]['t_4x']):.0f} min {ord_e[pl]:.3f}, late {ord_l[pl]:.3f}"
-        for pl in per) + ". Against t = 0 instead of the early window, the late ordering is " + (
-        "lower" if all(ord_l[pl] < np.nanmean(per[pl]["ord0"]) for pl in per) else
-        "not uniformly lower") + " than the imposed initial alignment."
+def _rows(per: dict[str, dict[str, np.ndarray]], rep: str) -> list[dict[str, Any]]:
+    pooled = {k: np.concatenate([per[pl][k] for pl in per]) for k in ("dens_early",
+                                                                     "plateau", "ord0",
+                                                                     "ord_late")}
+    p_d = welch_greater(pooled["plateau"], pooled["dens_early"])
+    ratio = {pl: _mean(per[pl]["b"]) / _mean(per[pl]["mu"]) for pl in per}
+    test_o = paired_greater(pooled["ord_late"], pooled["ord0"])
+    ok_a = bool(per) and significant(p_d) and all(
+        np.all(d["plateau"] > d["dens_early"]) and np.all(d["full_early"] == 1)
+        and float(d["drift"]) < DRIFT for d in per.values())
+    ok_b = bool(per) and all(np.isfinite(r) and BALANCE[0] <= r <= BALANCE[1]
+                             for r in ratio.values())
+    ok_c = bool(per) and significant(test_o["p"]) and all(
+        np.all(d["ord_late"] > d["ord0"]) for d in per.values())
+    return [
+        row("2a", EXPERIMENT_TEXT, "Density graphs (Figures 2D and 2E) show the increasing "
+            "curve as the channel becomes more populated", "; ".join(
+                f"{pl} {_mean(d['dens_early']):.2f} -> {_mean(d['plateau']):.2f}, full at "
+                f"{_mean(d['t_full']):.0f} min, drift {float(d['drift']):.1%}"
+                for pl, d in per.items()),
+            "each placement: plateau (last 25 %) > first 10 % in every replicate (pooled "
+            "Welch p < 0.05); full (80 % of the plateau) before the plateau in every "
+            "replicate; mean density drifts < 5 % over the plateau", ok_a, p_d, rep,
+            FIGURE, SOURCE.format("D/E") + "; saturation: ours"),
+        row("2b", EXPERIMENT_TEXT, "Velocity gradients (Figures 2F and 2G) depict the "
+            "differential velocity across the longitudinal axis of the channel with respect "
+            "to the centre", "; ".join(
+                f"{pl} b {_mean(d['b']):.4f}/min vs mu {_mean(d['mu']):.4f}/min "
+                f"(ratio {ratio[pl]:.2f})" for pl, d in per.items()),
+            "each placement: slope b of v_x = a + b (x - 300) over the plateau / production "
+            "rate mu (same window) in [0.7, 1.3] (mass balance, ±30 %)", ok_b,
+            replicates=rep, figure=FIGURE,
+            source=SOURCE.format("F/G") + "; magnitude: ours (mass balance)"),
+        row("2c", EXPERIMENT_TEXT, "As time increases, we see that the cells tend to align "
+            "themselves.", "; ".join(
+                f"{pl} {_mean(d['ord0']):.3f} -> {_mean(d['ord_late']):.3f} (rises in "
+                f"{int(np.sum(d['ord_late'] > d['ord0']))}/{len(d['ord0'])})"
+                for pl, d in per.items()) + "; reference pipe 0.54-0.74 -> 0.79-0.92",
+            "mean |cos| to the axis over the last 20 % > at t = 0 (random angles) in every "
+            "replicate of every placement, pooled paired Wilcoxon p < 0.05", ok_c,
+            test_o["p"], rep, FIGURE, SOURCE.format("H/I")),
+    ]
 
 
 def evaluate(sizes: Sizes, results: Mapping[tuple[Any, ...], Any], out: Path) -> Evaluation:
     """Rows 2a-2c, the figure and the per-placement measures."""
     runs = {pl: select(results, pl) for pl in PLACEMENTS}
     per = _per_placement(runs, sizes.minutes)
-
-    def pool(key: str) -> list[float]:
-        return [v for pl in per for v in per[pl][key]]
-
-    n = sum(len(v) for v in runs.values())
-    rep = f"{sizes.replicates} x 3 placements"
-    _draw(runs, sizes, out / FIGURE)
-    dens_all = all(b > a for pl in per for a, b in zip(per[pl]["dens_early"],
-                                                       per[pl]["dens_late"], strict=True))
-    p_d = welch_greater(pool("dens_late"), pool("dens_early"))
-    vg_means = {pl: np.nanmean(per[pl]["vg"]) if per[pl]["vg"] else math.nan for pl in per}
-    p_v = mean_greater_than_zero(pool("vg"))
-    ord_e = {pl: np.nanmean(per[pl]["ord_early"]) for pl in per}
-    ord_l = {pl: np.nanmean(per[pl]["ord_late"]) for pl in per}
-    p_o = welch_greater(pool("ord_late"), pool("ord_early"))
-    rows = [
-        row("2a", EXPERIMENT_TEXT, "density rises as the channel fills", "; ".join(
-            f"{pl} {np.nanmean(per[pl]['dens_early']):.2f} -> "
-            f"{np.nanmean(per[pl]['dens_late']):.2f}" for pl in per),
-            "late (last 20 %) > early (first 10 %) mean density in every replicate, pooled "
-            "Welch p < 0.05", dens_all and significant(p_d), p_d, rep, FIGURE),
-        row("2b", EXPERIMENT_TEXT, "velocity grows toward the open ends (relative to the "
-            "centre)", "; ".join(f"{pl} {vg_means[pl]:.2e}/min" for pl in per),
-            "mean slope of axial speed vs distance from the centre (from 2-min "
-            "displacements) after the channel is full (density >= 80 % of its max) > 0 "
-            "for each placement, pooled one-sample t p < 0.05",
-            all(np.isfinite(v) and v > 0 for v in vg_means.values()) and significant(p_v)
-            and n > 0, p_v, rep, FIGURE),
-        row("2c", EXPERIMENT_TEXT, "cells align with the channel axis over time", "; ".join(
-            f"{pl} {ord_e[pl]:.3f} -> {ord_l[pl]:.3f}" for pl in per),
-            "mean |cos| over the last 20 % > over the 60 min after the population reached "
-            "4x its initial count, for each placement, pooled Welch p < 0.05",
-            all(ord_l[pl] > ord_e[pl] for pl in per) and significant(p_o) and n > 0, p_o, rep,
-            FIGURE),
-    ]
-    return Evaluation(rows, [_note(per, vg_means, ord_e, ord_l)])
+    _draw(runs, per, sizes, out / FIGURE)
+    note = "**2. Channel.** Per placement (mean ± sd over replicates): " + "; ".join(
+        f"{pl}: density {mean_sd(d['dens_early'], 2)} -> {mean_sd(d['plateau'], 2)}, full at "
+        f"{mean_sd(d['t_full'], 0)} min; b {mean_sd(d['b'], 4)}/min, mu "
+        f"{mean_sd(d['mu'], 4)}/min (the whole colony's production "
+        f"{mean_sd(d['prod'], 4)} cells per cell per min; N {_mean(d['n_start']):.0f} -> "
+        f"{_mean(d['n_end']):.0f} over the plateau, {_mean(d['washed']):.0f} washed out); "
+        f"ordering {mean_sd(d['ord0'], 3)} -> "
+        f"{mean_sd(d['ord_late'], 3)}, nematic order late {mean_sd(d['nem_late'], 3)}"
+        for pl, d in per.items()) + "."
+    return Evaluation(_rows(per, f"{sizes.replicates} x 3 placements"), [note])
 
 
 def describe(sizes: Sizes) -> str:
     """The parameter choices of a run with ``sizes``."""
-    return (f"2. `channel:test1-3`, {sizes.minutes:g} min, {sizes.replicates} "
-            f"replicates each, samples every {sizes.sample:g} min. Deviation: speeds from "
-            f"{sizes.window:g}-min displacements of tracked cells, because body "
-            "velocities are identically 0 in this model (pymunk moves the cells only by its "
-            "positional correction). "
-            "Deviation: the scene starts with every cell along the axis, so the ordering's "
-            "early window starts once the population has grown 4x, not at t = 0. Sign: our "
-            "gradient is > 0 when cells move faster toward the ends (the paper plots it "
-            "relative to the centre, negative).")
+    return (f"2. `channel:test1-3`, {sizes.minutes:g} min, {sizes.replicates} replicates "
+            f"each, samples every {sizes.sample:g} min; cells start at random angles. Plateau: "
+            f"the last {PLATEAU:.0%} of the run. Speeds from displacements of tracked cells "
+            f"over {PERIODS} growth periods (body velocities are 0 in this model: pymunk "
+            "moves the cells by its positional correction). Sign: our b is > 0 when cells "
+            "move faster toward the ends. The mass-balance and saturation criteria are ours.")
 
 
 EXPERIMENT = register(Experiment(

@@ -1,23 +1,57 @@
-"""3. Oscillator (``cross``: 5 oscillator donors in the left arm, 5 recipients in
-the right, conjugation parameters as in 1, network_steps 18, Gt 450;
-1000 min; program state sampled every minute).
+"""3. Oscillator (``cross``: 20 oscillator donors in the left arm of a cross-shaped
+channel, 20 recipients in the right; 1000 min; program state sampled every
+minute).
 
-* 3a donors synchronous before conjugation: the spread (max - min) of x
-  over the donors is < 1e-9 at every sample before the first
-  transconjugant, in every replicate.
-* 3b after conjugation starts, transconjugants are out of phase while
-  donors stay synchronous: in every replicate that reached >= 2
-  transconjugants (at least one must), the time-mean standard deviation
-  of x across transconjugants is >= 10 % of the donors' oscillation
-  amplitude (max - min of the donors' x over the run), and the donors'
-  spread stays < 1e-9 for the whole run.
-* 3c conjugation starts near 550 min: median first-transconjugant time in
-  [275, 1100] min (factor 2; no transconjugant counts as later than the run).
-* 3d the max-x profile (Fig. 3C): "after conjugation there is always a
-  cell with the maximum level": the share of samples at which the largest
-  x over all cells is below 10 % of the donors' amplitude (a trough of the
-  synchronous population) is lower after the first transconjugant than
-  before it, in every replicate with a transconjugant (at least one).
+Claims (paper, Results: Internal cell "program", Fig. 3B/C):
+
+* "As the equations for the oscillator have no stochasticity, every cell of
+  the donor strain shows exactly the same state of the circuit as every
+  other cell." and "Before conjugation starts, all cells in the consortia
+  display perfect synchrony."
+* "That is why we clearly observe different green intensities within the
+  community. This asynchronous behaviour happens only in the
+  transconjugants, while the circuits inside the donors always run
+  synchronously (due to deterministic equations)."
+* "When conjugation starts (at around t ≃ 550)" (Fig. 3C: "the point in
+  time when conjugation starts (t ≃ 550 min)").
+* "After conjugation (shown with an arrow on the graph) there is always a
+  cell with the maximum level of activator, which demonstrates high
+  asynchrony."
+
+Set-up: the scene ``cross``, the reference script's cross (arms 56 wide
+inside, 20 + 20 cells at birth length; packed blocks instead of its
+overlapping random start: see ``scenes/cross.toml``); "All parameter values
+regarding cell dimensions or conjugation probabilities are the same as in
+Figures 2B and 2C" (width 5, length 15, p_d 0.001, p_t1 0.02, p_t2 0.05),
+c_time 10 as in the reference script, "network_steps=18 and Gt=450".  The
+cells are placed at t = 0 (the paper's 250 min is its first snapshot).  The
+donors start from the zero state, as transconjugants do; alone, the
+oscillator's x peaks near 76 with a period of about 74 min and spends about
+60 % of each period at or above half its peak (its deterministic waveform
+at these settings).
+
+Criteria (decided before the runs; x is the activator, species 0):
+
+* 3a donors in perfect synchrony before conjugation, and oscillating: the
+  spread (max - min) of x over the donors is < 1e-9 at every sample before
+  the first transconjugant, and the donors' x crosses its own mean at least
+  4 times over the run (two periods; a program that does not oscillate
+  fails), in every replicate.
+* 3b transconjugants asynchronous, donors synchronous: in every replicate
+  that reached >= 2 transconjugants (at least one must), the time-mean
+  standard deviation of x across the transconjugants is >= 10 % of the
+  donors' amplitude (max - min of their x over the run), and the donors'
+  spread stays < 1e-9 for the whole run.  A model that copied the donor's
+  state into the transconjugant would give 0.
+* 3c conjugation starts at about 550 min: the median first-transconjugant
+  time lies in [385, 715] min (±30 % of 550; a replicate without one
+  counts as later than the run).
+* 3d always a cell at the maximum level after conjugation: in every
+  replicate with a transconjugant (at least one), the share of samples from
+  the first transconjugant on at which the largest x over all cells is at
+  least half the donors' peak x is >= 0.9, and higher than the same share
+  before it (the synchronous population: about 0.6).  "The maximum level"
+  read as half the peak, and "always" as 90 % of the samples: ours.
 """
 
 from __future__ import annotations
@@ -36,18 +70,25 @@ from ...sim import DONOR, TRANSCONJUGANT
 from ...sim.simulator import Simulator
 from ..registry import Evaluation, Experiment, Task, register, run_seconds, seeds, select
 from ..report import format_times, mean_sd, pyplot, row, save_figure
-from ..stats import first_transconjugant_time, median_censored
+from ..stats import first_transconjugant_time, mean_crossings, median_censored
 
 __all__ = ["Sizes", "FULL", "QUICK", "simulate", "tasks", "evaluate", "describe"]
 
 SCENE = "cross"
 FIGURE = "oscillator.png"
 #: Seconds for a run of so many simulated minutes on an idle 2-core machine.
-REFERENCE_COST = (5.0, 1000.0)
+REFERENCE_COST = (3.0, 1000.0)
 #: Minutes between the samples of the program state.
 SAMPLE_MINUTES = 1.0
 #: Largest donor spread of x that counts as synchrony.
 SYNCHRONY = 1e-9
+#: The paper's conjugation start and the accepted window, ±30 % (minutes).
+PAPER_START, WINDOW = 550.0, (385.0, 715.0)
+#: Fewest crossings of its mean by the donors' x over a run (two periods).
+CROSSINGS = 4
+#: 3d: "the maximum level" (share of the donors' peak) and "always" (share of samples).
+HIGH, ALWAYS = 0.5, 0.9
+SOURCE = "paper, Results: Internal cell \"program\" (Fig. 3{})"
 #: The program series of every sample.
 COLUMNS = ("minutes", "max_x", "donor_x", "donor_spread", "donor_std", "t_std", "n_t", "n_d")
 EXPERIMENT_TEXT = "oscillator (cross)"
@@ -57,7 +98,7 @@ EXPERIMENT_TEXT = "oscillator (cross)"
 class Sizes:
     """``replicates``: runs; ``minutes``: simulated minutes per run."""
 
-    replicates: int = 8
+    replicates: int = 12
     minutes: float = 1000.0
 
     def __post_init__(self) -> None:
@@ -66,7 +107,7 @@ class Sizes:
 
 
 FULL = Sizes()
-QUICK = Sizes(replicates=2)
+QUICK = Sizes(replicates=3)
 
 
 def _program_sample(sim: Simulator, cols: dict[str, list[float]]) -> None:
@@ -114,26 +155,32 @@ def _nanmax(a: np.ndarray) -> float:
 
 
 def _replicate_measures(r: dict[str, Any]) -> dict[str, float]:
-    """Donor spread before conjugation and over the run, the donors' amplitude, the
-    time-mean std across transconjugants, the trough shares before / after."""
+    """Donor spread before conjugation and over the run, the donors' mean crossings,
+    amplitude and peak, the time-mean std across transconjugants, and the shares of
+    samples with a cell at >= :data:`HIGH` of the peak before / after the first
+    transconjugant."""
     t, ft = r["minutes"], r["first_t"]
     before = t < ft if np.isfinite(ft) else np.ones(len(t), dtype=bool)
-    ds = r["donor_spread"]
-    amp = float(np.nanmax(r["donor_x"]) - np.nanmin(r["donor_x"]))
+    ds, dx = r["donor_spread"], r["donor_x"]
+    peak = _nanmax(dx)
     two = r["n_t"] >= 2
-    low = r["max_x"] < 0.1 * amp
-    return {"pre_spread": _nanmax(ds[before]), "all_spread": _nanmax(ds), "amp": amp,
+    high = r["max_x"] >= HIGH * peak
+    return {"pre_spread": _nanmax(ds[before]), "all_spread": _nanmax(ds),
+            "crossings": float(mean_crossings(dx)), "amp": peak - float(np.nanmin(dx)),
+            "peak": peak,
             "t_std": float(np.nanmean(r["t_std"][two])) if two.any() else math.nan,
-            "share_b": float(np.mean(low[before])) if before.any() else math.nan,
-            "share_a": float(np.mean(low[~before])) if (~before).any() else math.nan}
+            "high_b": float(np.mean(high[before])) if before.any() else math.nan,
+            "high_a": float(np.mean(high[~before])) if (~before).any() else math.nan}
+
+
+KEYS = ("pre_spread", "all_spread", "crossings", "amp", "peak", "t_std", "high_b", "high_a")
 
 
 def _measure(reps: list[dict[str, Any]]) -> dict[str, Any]:
     """Per-replicate measures as arrays, the first times and their censored median."""
     per = [_replicate_measures(r) for r in reps]
-    keys = ("pre_spread", "all_spread", "amp", "t_std", "share_b", "share_a")
-    m: dict[str, Any] = {k: np.array([p[k] for p in per], dtype=float) for k in keys}
-    m["firsts"] = np.array([r["first_t"] for r in reps])
+    m: dict[str, Any] = {k: np.array([p[k] for p in per], dtype=float) for k in KEYS}
+    m["firsts"] = np.array([r["first_t"] for r in reps], dtype=float)
     m["median"] = median_censored(m["firsts"])
     m["n"] = len(reps)
     return m
@@ -150,7 +197,10 @@ def _draw_profile(ax: Any, r: dict[str, Any]) -> None:
                     xy=(r["first_t"], top), xytext=(r["first_t"], 1.25 * top),
                     arrowprops=dict(arrowstyle="->", color="k"), ha="center")
         ax.set_ylim(0, 1.4 * top)
-    ax.axvline(550, color="grey", ls="--", lw=0.8, label="paper: ~550 min")
+    ax.axvspan(*WINDOW, color="grey", alpha=0.12, label="criterion [385, 715] min")
+    ax.axvline(PAPER_START, color="grey", ls="--", lw=0.8, label="paper: ~550 min")
+    ax.axhline(HIGH * np.nanmax(r["donor_x"]), color="k", ls=":", lw=0.6,
+               label="half the donors' peak")
     ax.set(ylabel="x", title=f"cross, seed {r['seed']}: max-x profile (Fig. 3C)")
     ax.legend(fontsize=8, loc="upper left")
 
@@ -181,36 +231,51 @@ def _fmt_max(a: np.ndarray) -> str:
     return f"{np.nanmax(a):.1e}" if np.isfinite(a).any() else "n/a"
 
 
+def _fmt_min(a: np.ndarray) -> str:
+    return f"{np.nanmin(a):.2f}" if np.isfinite(a).any() else "n/a"
+
+
 def _rows(m: dict[str, Any]) -> list[dict[str, Any]]:
     n, rep, med = m["n"], f"{m['n']}", m["median"]
     pre, whole, amp, t_std = m["pre_spread"], m["all_spread"], m["amp"], m["t_std"]
     with_two, with_t = np.isfinite(t_std), np.isfinite(m["firsts"])
-    ok_a = n > 0 and bool(np.all(np.isfinite(pre)) and np.all(pre < SYNCHRONY))
+    ok_a = n > 0 and bool(np.all(np.isfinite(pre)) and np.all(pre < SYNCHRONY)
+                          and np.all(m["crossings"] >= CROSSINGS))
     ok_b = bool(with_two.any() and np.all(t_std[with_two] >= 0.1 * amp[with_two])
                 and np.all(np.isfinite(whole)) and np.all(whole < SYNCHRONY))
-    ok_c = bool(np.isfinite(med) and 275 <= med <= 1100)
-    ok_d = bool(with_t.any() and np.all(m["share_a"][with_t] < m["share_b"][with_t]))
-    b, a = mean_sd(m["share_b"], 2), mean_sd(m["share_a"], 2)
+    ok_c = bool(np.isfinite(med) and WINDOW[0] <= med <= WINDOW[1])
+    ha, hb = m["high_a"][with_t], m["high_b"][with_t]
+    ok_d = bool(with_t.any() and np.all(ha >= ALWAYS) and np.all(ha > hb))
+    seen = m["firsts"][with_t]
     return [
-        row("3a", EXPERIMENT_TEXT, "donors run the oscillator in perfect synchrony before "
-            "conjugation", "largest donor spread of x before the first transconjugant: "
-            f"{_fmt_max(pre)}", "max - min of x over donors < 1e-9 at every sample before "
-            "the first transconjugant, every replicate", ok_a, replicates=rep, figure=FIGURE),
-        row("3b", EXPERIMENT_TEXT, "after conjugation, transconjugants are asynchronous "
-            "while donors stay synchronous", f"std across transconjugants {mean_sd(t_std, 1)} "
-            f"vs 10 % of amplitude {np.nanmean(0.1 * amp):.1f}; donor spread over the run "
-            f"{_fmt_max(whole)}; {int(with_two.sum())}/{n} replicates with >= 2 T",
+        row("3a", EXPERIMENT_TEXT, "Before conjugation starts, all cells in the consortia "
+            "display perfect synchrony.", "largest donor spread of x before the first "
+            f"transconjugant {_fmt_max(pre)}; donors' x crosses its mean "
+            f"{np.min(m['crossings']):.0f}-{np.max(m['crossings']):.0f} times",
+            "max - min of x over donors < 1e-9 at every sample before the first "
+            "transconjugant, and the donors' x crosses its mean >= 4 times, every replicate",
+            ok_a, replicates=rep, figure=FIGURE, source=SOURCE.format("C")),
+        row("3b", EXPERIMENT_TEXT, "This asynchronous behaviour happens only in the "
+            "transconjugants, while the circuits inside the donors always run synchronously",
+            f"std across transconjugants {mean_sd(t_std, 1)} vs 10 % of amplitude "
+            f"{np.nanmean(0.1 * amp):.1f}; donor spread over the run {_fmt_max(whole)}; "
+            f"{int(with_two.sum())}/{n} replicates with >= 2 T",
             "every replicate with >= 2 transconjugants (>= 1 such): time-mean std of x "
             "across them >= 10 % of the donors' amplitude, and donor spread < 1e-9 all run",
-            ok_b, replicates=rep, figure=FIGURE),
-        row("3c", EXPERIMENT_TEXT, "conjugation starts near t = 550 min",
-            f"median first transconjugant {med:.0f} min ({int((~with_t).sum())}/{n} "
-            "without one)", "median in [275, 1100] min (factor 2 of 550)", ok_c,
-            replicates=rep, figure=FIGURE),
-        row("3d", EXPERIMENT_TEXT, "max-x profile: after conjugation there is always a cell "
-            "at a high x", f"share of samples with max x < 10 % of amplitude: before {b}, "
-            f"after {a}", "share after the first transconjugant < share before, in every "
-            "replicate with one (>= 1)", ok_d, replicates=rep, figure=FIGURE),
+            ok_b, replicates=rep, figure=FIGURE, source=SOURCE.format("B")),
+        row("3c", EXPERIMENT_TEXT, "When conjugation starts (at around t ≃ 550)",
+            f"median first transconjugant {med:.0f} min (range {np.min(seen):.0f}-"
+            f"{np.max(seen):.0f}; {int((~with_t).sum())}/{n} without one)" if len(seen)
+            else f"no transconjugant in {n} replicates",
+            "median in [385, 715] min (±30 % of 550)", ok_c, replicates=rep, figure=FIGURE,
+            source=SOURCE.format("B/C")),
+        row("3d", EXPERIMENT_TEXT, "After conjugation (shown with an arrow on the graph) "
+            "there is always a cell with the maximum level of activator",
+            f"share of samples with a cell at >= half the donors' peak: after the first "
+            f"transconjugant {mean_sd(ha, 2)} (min {_fmt_min(ha)}), before {mean_sd(hb, 2)}",
+            "every replicate with a transconjugant (>= 1): share after >= 0.9 and > share "
+            "before (max x over cells >= half the donors' peak x; ours: 'always' = 90 %)",
+            ok_d, replicates=rep, figure=FIGURE, source=SOURCE.format("C")),
     ]
 
 
@@ -219,19 +284,24 @@ def evaluate(sizes: Sizes, results: Mapping[tuple[Any, ...], Any], out: Path) ->
     reps = select(results)
     m = _measure(reps)
     _draw(reps, out / FIGURE)
+    final = np.array([r["n_t"][-1] for r in reps], dtype=float)
     note = ("**3. Oscillator.** First transconjugant (min) per seed: "
-            + format_times(m["firsts"]) + "; donors' x "
-        f"amplitude {mean_sd(m['amp'], 1)}; time-mean std across transconjugants "
-        f"{mean_sd(m['t_std'], 1)}; share of samples with max x < 10 % of the amplitude "
-        f"before / after the first transconjugant: {mean_sd(m['share_b'], 2)} / "
-        f"{mean_sd(m['share_a'], 2)}.")
+            + format_times(m["firsts"]) + f"; transconjugants at the end "
+            f"{mean_sd(final, 0)}; donors' x peak {mean_sd(m['peak'], 1)}, amplitude "
+            f"{mean_sd(m['amp'], 1)}, mean crossings {mean_sd(m['crossings'], 0)}; time-mean "
+            f"std across transconjugants {mean_sd(m['t_std'], 1)}; share of samples with a "
+            f"cell at >= half the donors' peak before / after the first transconjugant: "
+            f"{mean_sd(m['high_b'], 2)} / {mean_sd(m['high_a'], 2)}.")
     return Evaluation(_rows(m), [note])
 
 
 def describe(sizes: Sizes) -> str:
     """The parameter choices of a run with ``sizes``."""
     return (f"3. `cross`, {sizes.minutes:g} min, {sizes.replicates} replicates, program "
-            "sampled every minute; network_steps 18, Gt 450 as in the paper.")
+            "sampled every minute; the reference script's cross (arms 56 wide, 20 donors "
+            "+ 20 recipients, c_time 10), packed blocks instead of its overlapping start; "
+            "network_steps 18, Gt 450 as in the paper; cells placed at t = 0. Window of 3c: "
+            "±30 % of the paper's 550 min.")
 
 
 EXPERIMENT = register(Experiment(
