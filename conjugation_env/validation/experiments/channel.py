@@ -87,7 +87,7 @@ __all__ = ["Sizes", "FULL", "QUICK", "PLACEMENTS", "simulate", "tasks", "evaluat
 PLACEMENTS = ("test1", "test2", "test3")
 FIGURE = "channel.png"
 #: Seconds for a run of so many simulated minutes on an idle 2-core machine.
-REFERENCE_COST = (0.6, 600.0)
+REFERENCE_COST = (0.4, 600.0)
 #: Metrics kept at every sample.
 SAMPLED = ("minutes", "total", "washed_out", "density", "order_cos", "order_nematic")
 #: Fractions of the run: the plateau (last quarter), the early density window

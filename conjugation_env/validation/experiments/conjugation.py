@@ -90,7 +90,7 @@ __all__ = ["Sizes", "FULL", "QUICK", "ARMS", "simulate", "tasks", "evaluate", "d
 SCENE = "plain"
 FIGURE = "conjugation_dynamics.png"
 #: Seconds for a run of so many simulated minutes on an idle 2-core machine.
-REFERENCE_COST = (0.5, 400.0)
+REFERENCE_COST = (0.4, 400.0)
 #: Minutes between the samples of the transconjugant curve (the figure).
 SAMPLE_MINUTES = 5.0
 #: The paper's first-transconjugant time and the accepted window, ±30 % (minutes).
@@ -125,7 +125,7 @@ class Sizes:
 
 
 FULL = Sizes()
-QUICK = Sizes(replicates=8, minutes=300.0, n_permutations=199)
+QUICK = Sizes(replicates=8, n_permutations=199)
 
 
 def arm_overrides(arm: str) -> dict[str, Any]:

@@ -77,7 +77,7 @@ __all__ = ["Sizes", "FULL", "QUICK", "simulate", "tasks", "evaluate", "describe"
 SCENE = "cross"
 FIGURE = "oscillator.png"
 #: Seconds for a run of so many simulated minutes on an idle 2-core machine.
-REFERENCE_COST = (3.0, 1000.0)
+REFERENCE_COST = (2.0, 1000.0)
 #: Minutes between the samples of the program state.
 SAMPLE_MINUTES = 1.0
 #: Largest donor spread of x that counts as synchrony.
