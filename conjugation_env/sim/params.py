@@ -52,7 +52,8 @@ class Parameters:
     width: float = _p(5.0, "Cell half-width (rod radius); full width is 2*width",
                       "lattice units", lo=0.0, lo_open=True)
     length: float = _p(15.0, "Cell length (tip to tip) at birth; a cell divides "
-                       "at 2*length", "lattice units", lo=0.0, lo_open=True)
+                       "at 2*length; at least 2*width (2*width: round at birth)",
+                       "lattice units", lo=0.0, lo_open=True)
     growth_speed: int = _p(30, "Iterations between elongation events (one "
                            "lattice unit gained per event)", "iterations", lo=1)
     real_Gt: float = _p(100.0, "Real doubling time of the studied cells",
@@ -169,11 +170,12 @@ class Parameters:
             checked = _check(f, value)
             if type(checked) is not type(value):
                 object.__setattr__(self, f.name, checked)  # 30.0 -> 30, 5 -> 5.0
-        if self.length <= 2 * self.width:
+        if self.length < 2 * self.width:
             raise ParameterError(
-                f"length={self.length:g} must be greater than 2*width="
-                f"{2 * self.width:g}: a rod is at least as long as it is wide "
-                "(accepted: length in (2*width, inf))")
+                f"length={self.length:g} must be at least 2*width="
+                f"{2 * self.width:g}: a cell is at least as long as it is wide; at "
+                "length = 2*width it is round at birth and grows into a rod "
+                "(accepted: length in [2*width, inf))")
         if self.bac_friction == 0 and self.wall_friction != 0:
             raise ParameterError(
                 f"wall_friction={self.wall_friction:g} needs bac_friction > 0: pymunk "

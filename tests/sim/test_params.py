@@ -105,11 +105,21 @@ def test_derived_values_refused(name):
     assert "derived" in msg and "growth_speed" in msg
 
 
-@pytest.mark.parametrize("width, length", [(5, 10), (5, 9), (7.5, 15)])
+@pytest.mark.parametrize("width, length", [(5, 9.99), (5, 9), (7.5, 14)])
 def test_rod_shorter_than_its_width_refused(width, length):
-    msg = _refused("length", "(2*width, inf)", width=width, length=length)
+    msg = _refused("length", "[2*width, inf)", width=width, length=length)
     assert "width" in msg
     Parameters(width=width, length=2 * width + 0.5)  # just longer is fine
+
+
+@pytest.mark.parametrize("width, length", [(5, 10), (7.5, 15)])
+def test_cell_round_at_birth_accepted(width, length):
+    """length == 2*width: a disc at birth that grows into a rod (pymunk's Segment
+    with equal end points is a circle); the defaults are unchanged."""
+    p = Parameters(width=width, length=length)
+    assert p.length == 2 * p.width
+    assert p.Gt == length * 30 and p.cell_density > 0
+    assert Parameters().length == 15
 
 
 def test_wall_friction_needs_cell_friction():
