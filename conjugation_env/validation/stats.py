@@ -150,3 +150,20 @@ def mean_greater_than_zero(a: Sequence[float]) -> float:
 def significant(p: float) -> bool:
     """Whether a p-value is below :data:`ALPHA` (NaN: not significant)."""
     return bool(np.isfinite(p) and p < ALPHA)
+
+
+# --------------------------------------------------------------------------
+# counts of cases (the geometry experiment's section; imported by name)
+# --------------------------------------------------------------------------
+def fisher_greater(k_a: int, n_a: int, k_b: int, n_b: int) -> float:
+    """One-sided Fisher exact p that the share of cases ``k_a / n_a`` is greater than
+    ``k_b / n_b`` (counts of cases with an event among ``n`` cases each); NaN when a
+    group is empty; a count outside ``[0, n]`` is an error."""
+    for name, k, n in (("k_a", k_a, n_a), ("k_b", k_b, n_b)):
+        if not (0 <= int(k) <= int(n)):
+            raise ValueError(f"fisher_greater: {name}={k!r}: expected a count in "
+                             f"[0, {n}]")
+    if n_a == 0 or n_b == 0:
+        return math.nan
+    table = [[int(k_a), int(n_a) - int(k_a)], [int(k_b), int(n_b) - int(k_b)]]
+    return float(stats.fisher_exact(table, alternative="greater").pvalue)

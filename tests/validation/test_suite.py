@@ -20,7 +20,9 @@ TINY = {"conjugation": {"replicates": 1, "minutes": 80, "n_permutations": 49},
                      "trap_minutes": 60}}
 SHIPPED = ("conjugation", "channel", "oscillator", "mixing", "geometry")
 EXPECTED_IDS = ["1a", "1b", "1c", "2a", "2b", "2c", "3a", "3b", "3c", "3d",
-                "4a", "4b", "4c", "4d", "S4e", "S4f", "5a", "5b", "5c", "5d", "5e", "5f"]
+                "4a", "4b", "4c", "4d", "S4e", "S4f", "S4g", "S4h", "S4i", "S4j",
+                "4k", "4l", "4m", "4n", "S4o", "S4p", "S4q", "S4r", "S4s", "S4t", "4u",
+                "5a", "5b", "5c", "5g", "5m", "5d", "5e", "5f", "5k", "5h", "5i", "5j", "5l"]
 FIGURES = ("conjugation_dynamics.png", "channel.png", "oscillator.png", "mixing.png",
            "geometry.png")
 
@@ -72,7 +74,9 @@ def test_tiny_run_files(tiny_run):
     assert raw["config"]["name"] == "custom" and raw["seed_base"] == 3
     assert raw["config"]["experiments"] == list(SHIPPED)
     assert raw["config"]["sizes"]["mixing"]["mix_at"] == 40
-    assert len(raw["results"]) == (1 + 3 + 1 + 6 + 5)
+    # mixing: 10 (variant, growth_speed) groups, untouched and mixed; geometry: 3 pipes,
+    # 4 trap conditions
+    assert len(raw["results"]) == (1 + 3 + 1 + 20 + 7)
     assert {r["key"][0] for r in raw["results"]} == set(SHIPPED)
     text = "\n".join(lines)
     assert "estimated" in text and all(r["id"] in text for r in rows)
@@ -94,7 +98,7 @@ def test_run_sizes_and_estimate():
     assert full.name == "full" and quick.name == "quick"
     assert full.sizes["mixing"].replicates == 15
     assert quick.sizes["mixing"].replicates < full.sizes["mixing"].replicates
-    assert len(full.tasks(0)) == 222
+    assert len(full.tasks(0)) == 40 + 24 + 8 + 300 + 84
     tiny = make_plan(sizes=TINY, experiments=SHIPPED)
     assert quick.estimate_seconds() < 4 * 60
     assert tiny.estimate_seconds() < quick.estimate_seconds() < full.estimate_seconds()
