@@ -43,8 +43,10 @@ FAST_ITERATIONS = 300
 #: Overrides that make division, pili and their removal frequent.
 FAST = {"growth_speed": 3, "p_d": 0.05, "p_t1": 0.2, "p_t2": 0.2, "c_time": 20}
 SCENES = ("plain", "channel:test1", "channel:test2", "channel:test3", "cross",
-          "mixing:1x3", "mixing:1x2", "mixing:1x3_mixed", "mixing:1x2_mixed", "pipe",
-          "pipe_columns", "pipe_zigzag", "traps", "traps:weak", "traps:strong")
+          "mixing:1x3", "mixing:1x2", "mixing:1x3_mixed", "mixing:1x2_mixed", "mixing:1x3_div",
+          "mixing:1x2_div", "mixing:1x2_area", "mixing:1x2_div_area", "pipe", "pipe_columns",
+          "pipe_zigzag", "traps", "traps:weak", "traps:strong", "traps:weak_stacked",
+          "traps:strong_stacked")
 
 
 def fingerprint() -> dict[str, Any]:
