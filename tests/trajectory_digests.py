@@ -6,7 +6,9 @@ wash-out path, a snapshot/restore continuation, and episodes of every env) and
 hashes the *full* state it ends in: every cell row, the ledger, every body's
 position, angle, velocity and angular velocity, the pili, the random generator's
 state and the counters (the simulator's own state, as a snapshot stores it;
-wall-clock timings and the scene's source text left out: they are not state).
+wall-clock timings, the scene's source text and the parameter set left out: they
+are inputs, not state, and a new parameter whose default changes nothing must
+leave every digest as it was).
 Env cases also hash every observation and reward.
 
 ``tests/data/trajectory_digests.json`` holds the digests measured on one
@@ -78,7 +80,7 @@ def sim_digest(sim: Simulator, h: Any = None) -> str:
     h = h or hashlib.sha256()
     meta, arrays = sim.to_state()
     for k in sorted(meta):
-        if k not in ("timings", "package_version", "extra", "scene"):
+        if k not in ("timings", "package_version", "extra", "scene", "parameters"):
             _update(h, f"meta.{k}", meta[k])
     for k in sorted(arrays):
         _update(h, k, np.asarray(arrays[k]))
