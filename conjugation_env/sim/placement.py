@@ -16,6 +16,14 @@ order.  Placements (the scene's ``placement``):
     inside the region.
 ``even``
     one row through the region's centre, cells spaced evenly along it.
+``reference``
+    as the reference code (DiSCUS) places its cells: a point uniform in the
+    region is the cell's tail pole (where the reference's body sits), the axis
+    points away from it at a whole-degree angle uniform over 0-360 (both ends
+    included, as its ``randint(0, 360)``) unless the population gives an
+    ``orientation``, and overlaps are not checked.  The centre lies half the
+    cell's length from that pole; a draw whose centre falls outside the domain
+    (a cell the reference would wash out at its first iteration) is drawn again.
 
 ``elongation = "random"`` draws each cell's total elongation uniformly over a
 growth cycle and splits it between the poles at random; ``"birth"`` starts
@@ -73,8 +81,39 @@ def place_populations(scene: Scene, params: Parameters, rng: np.random.Generator
             else:
                 raise PlacementError(f"populations[{i}]: a transconjugant population "
                                      "needs an explicit count")
-        poses += _place(i, pop, count, scene.strains.index(pop.strain), params, rng, placed)
+        strain = scene.strains.index(pop.strain)
+        if pop.placement == "reference":
+            poses += _reference(i, pop, count, strain, params, rng, scene.width, scene.height)
+        else:
+            poses += _place(i, pop, count, strain, params, rng, placed)
     return poses
+
+
+def _reference(index: int, pop: Population, count: int, strain: int, p: Parameters,
+               rng: np.random.Generator, width: float, height: float) -> list[Pose]:
+    """The reference code's placement (see the module docstring); ``width, height``:
+    the domain (lattice units)."""
+    x0, y0, x1, y1 = pop.region
+    cycle = math.ceil(p.length)
+    total = (rng.integers(0, cycle, size=count) if pop.elongation == "random"
+             else np.zeros(count, dtype=np.int64))
+    split = rng.integers(0, total + 1)
+    out = []
+    for j in range(count):
+        half = 0.5 * (p.length + total[j])
+        for _ in range(PLACEMENT_TRIES):
+            px, py = rng.uniform(x0, x1), rng.uniform(y0, y1)
+            angle = math.radians(rng.integers(0, 361) if pop.orientation is None
+                                 else pop.orientation)
+            x, y = px + half * math.cos(angle), py + half * math.sin(angle)
+            if 0.0 <= x <= width and 0.0 <= y <= height:
+                break
+        else:
+            raise PlacementError(f"populations[{index}]: no cell of region "
+                                 f"{list(pop.region)} has its centre inside the domain")
+        out.append(Pose(x, y, angle, pop.role, strain,
+                        (int(split[j]), int(total[j] - split[j]))))
+    return out
 
 
 def _place(index: int, pop: Population, count: int, strain: int, p: Parameters,

@@ -28,8 +28,11 @@ A scene file is TOML (``.toml``) or YAML (``.yaml``/``.yml``, read with
     ``donor``/``recipient``/``transconjugant``; ``count`` defaults to the
     parameter ``number_donors`` or ``number_recipients``; ``orientation`` is
     ``"random"`` or an angle in degrees; ``placement`` is ``"random"``
-    (non-overlapping random centres), ``"lattice"`` (packed rows) or
-    ``"even"`` (one row through the region's centre, evenly spaced);
+    (non-overlapping random centres), ``"lattice"`` (packed rows),
+    ``"even"`` (one row through the region's centre, evenly spaced) or
+    ``"reference"`` (as the reference code places its cells: one pole uniform
+    in the region, whole-degree angles, overlaps allowed; see
+    :mod:`.placement`);
     ``elongation`` is ``"birth"`` or ``"random"`` (uniform over the cycle).
 ``parameters``
     Overrides of :class:`~conjugation_env.sim.params.Parameters`.
@@ -75,7 +78,7 @@ __all__ = ["EFFECTS", "SceneError", "Wall", "Obstacle", "OpenBoundary", "FlowSpe
 EFFECTS = ("growth", "division", "conjugation", "program", "washout", "flow")
 SIDES = ("left", "right", "bottom", "top")
 #: How a population's cells are placed, and how far through its cycle each starts.
-PLACEMENTS = ("random", "lattice", "even")
+PLACEMENTS = ("random", "lattice", "even", "reference")
 ELONGATIONS = ("birth", "random")
 _TOP_KEYS = {"name", "description", "minutes", "effects", "domain", "walls", "obstacles", "flow",
              "mix_at",

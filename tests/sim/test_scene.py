@@ -117,7 +117,7 @@ def test_other_errors_name_the_key(change, words):
     (lambda d: d["populations"][1].update(region=[180, 20, "x", 80]),
      "populations[1].region[2]='x': expected a finite number"),
     (lambda d: d["populations"][0].update(placement="spiral"),
-     "populations[0].placement='spiral': expected one of 'random', 'lattice', 'even'"),
+     "populations[0].placement='spiral': expected one of 'random', 'lattice', 'even', 'reference'"),
 ])
 def test_bad_values_are_named_with_the_accepted_range(change, text):
     """Numbers and names are checked by conjugation_env.checks: key, value and range."""
