@@ -307,7 +307,8 @@ class Recorder:
         for k in self.names:
             self.rows[k].append(float(row.get(k, math.nan)))
         self.t.append(t)
-        self.history.append(tracked_positions(sim))
+        if self.kind == "pipe":  # the velocity fits and the wash-out sides
+            self.history.append(tracked_positions(sim))
 
     # -- per kind -------------------------------------------------------------
     def _common(self, sim: Simulator, xy: np.ndarray, angle: np.ndarray, length: np.ndarray,

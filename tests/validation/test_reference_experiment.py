@@ -51,5 +51,8 @@ def test_experiment_is_registered_with_its_sizes():
     assert e.claims.startswith("6.") and e.describe(e.full).startswith("6.")
     assert (e.full.pipe_replicates, e.full.pipe_minutes) == (12, 900)
     assert (e.full.surface_replicates, e.full.surface_minutes) == (20, 400)
+    assert len(e.tasks(e.full, 0)) == 12 + 20
+    assert [t.key for t in e.tasks(e.quick, 7)] == [("pipe", 7), ("pipe", 8), ("surface", 7),
+                                                    ("surface", 8)]
     with pytest.raises(ValueError, match="pipe_minutes"):
         Sizes(pipe_minutes=1000)

@@ -99,7 +99,7 @@ def test_run_sizes_and_estimate():
     assert full.name == "full" and quick.name == "quick"
     assert full.sizes["mixing"].replicates == 15
     assert quick.sizes["mixing"].replicates < full.sizes["mixing"].replicates
-    assert len(full.tasks(0)) == 120 + 36 + 12 + 300 + 84
+    assert len([t for t in full.tasks(0) if t[0] in SHIPPED]) == 120 + 36 + 12 + 300 + 84
     tiny = make_plan(sizes=TINY, experiments=SHIPPED)
     assert quick.estimate_seconds() < 4 * 60
     assert tiny.estimate_seconds() < quick.estimate_seconds() < full.estimate_seconds()
