@@ -64,6 +64,13 @@ def capsule_area(w: float, length: np.ndarray) -> np.ndarray:
     return 2.0 * w * (length - 2.0 * w) + np.pi * w * w
 
 
+def _axes(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Unit axes from ``p`` to ``q`` ((m, 2)); along x for a round cell (``p = q``)."""
+    d = q - p
+    size = np.linalg.norm(d, axis=1)[:, None]
+    return np.where(size > 0, d / np.where(size > 0, size, 1.0), [1.0, 0.0])
+
+
 def _left(v: np.ndarray) -> np.ndarray:
     """``v`` turned by +90 degrees (last axis: x, y)."""
     return np.stack([-v[..., 1], v[..., 0]], axis=-1)
@@ -81,6 +88,7 @@ def _segment_cuts(a: np.ndarray, d: np.ndarray, cut: _Cutter, w: float) -> np.nd
         on_lines = np.where(dn != 0.0, (cut.offsets[:, None, :] - an) / dn, np.nan)
     rel = a[:, :, None, :] - cut.centres[:, None, :, :]           # (m, k, i, 2)
     dd = np.einsum("mkx,mkx->mk", d, d)[..., None]
+    dd = np.where(dd > 0, dd, np.nan)  # a zero-length edge (a round cell) has no cuts
     b = np.einsum("mkix,mkx->mki", rel, d)
     c = np.einsum("mkix,mkix->mki", rel, rel) - w * w
     disc = b * b - dd * c
@@ -123,6 +131,7 @@ def _segments_inside(a: np.ndarray, d: np.ndarray, cuts: np.ndarray, inside: Ins
     dx, dy = d[..., 0, None], d[..., 1, None]
     x, y = ax + t * dx, ay + t * dy                              # (m, k, j + 2)
     norm = np.hypot(dx, dy)
+    norm = np.where(norm > 0, norm, 1.0)  # the zero-length edges of a round cell add nothing
     keep = inside(0.5 * (x[..., 1:] + x[..., :-1]), 0.5 * (y[..., 1:] + y[..., :-1]),
                   -dy / norm, dx / norm)
     g = x[..., :-1] * y[..., 1:] - y[..., :-1] * x[..., 1:]
@@ -172,6 +181,7 @@ def _inside_capsule(p: np.ndarray, q: np.ndarray, w: float, strict: np.ndarray) 
     px, py = p[:, 0, None, None], p[:, 1, None, None]
     dx, dy = (q[:, 0] - p[:, 0])[:, None, None], (q[:, 1] - p[:, 1])[:, None, None]
     dd = dx * dx + dy * dy
+    dd = np.where(dd > 0, dd, 1.0)  # a round cell (p = q): t = 0, the distance to p
     strict = np.asarray(strict, dtype=bool)[:, None, None]
     shift = np.where(strict, 0.0, EPS)
     limit = np.where(strict, (w - EPS) ** 2, w * w)
@@ -187,7 +197,7 @@ def _inside_capsule(p: np.ndarray, q: np.ndarray, w: float, strict: np.ndarray) 
 
 def _capsule_cutter(p: np.ndarray, q: np.ndarray, w: float, strict: np.ndarray) -> _Cutter:
     """Capsules ``p``-``q`` as the other shape (see :class:`_Cutter`)."""
-    u = (q - p) / np.linalg.norm(q - p, axis=1)[:, None]
+    u = _axes(p, q)
     n = _left(u)
     pn = (p * n).sum(1)
     return _Cutter(np.stack([n, n], axis=1), np.stack([pn - w, pn + w], axis=1),
@@ -197,7 +207,7 @@ def _capsule_cutter(p: np.ndarray, q: np.ndarray, w: float, strict: np.ndarray) 
 def _capsule_boundary_inside(p: np.ndarray, q: np.ndarray, w: float, cut: _Cutter
                              ) -> np.ndarray:
     """Green's sum (m,) over the boundary of capsules ``p``-``q`` inside the cutter."""
-    u = (q - p) / np.linalg.norm(q - p, axis=1)[:, None]
+    u = _axes(p, q)
     n = _left(u)
     a = np.stack([p - w * n, q + w * n], axis=1)   # the straight edges
     d = np.stack([q - p, p - q], axis=1)
@@ -213,7 +223,7 @@ def _capsule_boundary_inside(p: np.ndarray, q: np.ndarray, w: float, cut: _Cutte
 def capsule_pair_areas(pa: np.ndarray, qa: np.ndarray, pb: np.ndarray, qb: np.ndarray,
                        w: float) -> np.ndarray:
     """Overlap area of capsule ``pa``-``qa`` with capsule ``pb``-``qb`` for each row
-    (axis endpoints (m, 2), ``p != q``; half-width ``w``).  Exact (see the module
+    (axis endpoints (m, 2); ``p = q``: a round cell; half-width ``w``).  Exact (see the module
     docstring); 0 for pairs that do not overlap."""
     pa, qa, pb, qb = (np.asarray(v, dtype=float).reshape(-1, 2) for v in (pa, qa, pb, qb))
     m = len(pa)

@@ -141,3 +141,14 @@ def test_segment_distances():
                           np.array([[0.0, 3.0], [5.0, -5.0], [13.0, 4.0], [5.0, 2.0]]),
                           np.array([[10.0, 3.0], [5.0, 5.0], [20.0, 4.0], [5.0, 2.0]]))
     np.testing.assert_allclose(d, [3.0, 0.0, 5.0, 2.0], atol=1e-12)
+
+
+def test_round_cells_are_discs():
+    """A cell round at birth (length 2 w: p = q) is a disc."""
+    for s in (0.5, 4.0, 9.0):
+        assert pair((0, 0), (0, 0), (s, 0), (s, 0)) == pytest.approx(lens(s), rel=1e-12)
+    # a disc on the end of a rod, on its axis: the lens of the rod's end circle and the disc
+    assert pair((0, 0), (0, 0), (6, 0), (16, 0)) == pytest.approx(lens(6), rel=1e-12)
+    half = capsule_box_areas(np.array([[150.0, 75.0]]), np.array([[150.0, 75.0]]), W,
+                             (150.0, 42.5, 450.0, 107.5))
+    assert half[0] == pytest.approx(math.pi * W * W / 2, rel=1e-12)
