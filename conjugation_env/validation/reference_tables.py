@@ -17,10 +17,18 @@ criterion at every time both have a value:
 significant digits, so both tests allow a relative 1e-5 for that rounding).  t = 0
 is never judged (it is the placement, before any iteration); where the
 reference's sd is 0 its [min, max] is one value, which the run's mean must then
-equal.  A statistic passes when the criterion holds at every judged time.
-:func:`self_check` applies the same criterion to the reference against itself
-(one half of its replicates against the other): how often a model identical to
-the reference would fail it by chance.
+equal.
+
+A statistic is judged over all its times by :func:`passes`: the criterion must
+hold at a share of the judged times at least ``min(self share, 0.95) - 0.05``,
+where the self share (:func:`self_check`) is the lowest share of times at which
+the reference holds the same criterion against itself (one half of its
+replicates against the other).  With a band of 2 standard errors at each of up
+to 400 sample times, "at every time" fails a model identical to the reference
+by chance (11 of the pipe's 30 series fail it against themselves); calibrated on
+the reference's own chance failures, the verdict fails a model that misses at
+more times than the reference misses against itself.  A scalar (one judged
+value) must hold.
 """
 
 from __future__ import annotations
@@ -36,7 +44,11 @@ from importlib import resources
 import numpy as np
 
 __all__ = ["Band", "Verdict", "summary", "scalars", "replicates", "band_of", "judge",
-           "holds", "self_check", "fmt_band", "KINDS"]
+           "holds", "self_check", "passes", "required_share", "fmt_band", "KINDS"]
+
+#: The share of times a statistic must hold: the reference's own share against itself,
+#: at most CAP, less SLACK (see the module docstring).
+CAP, SLACK = 0.95, 0.05
 
 #: The reference's experiments: (replicates, minutes, sample interval in minutes).
 KINDS = {"pipe": (12, 900.0, 5.0), "surface": (20, 400.0, 1.0)}
@@ -229,6 +241,20 @@ def self_check(kind: str, t_max: float = math.inf) -> dict[str, tuple[float, boo
                   for x, y in ((a, b), (b, a))]
         out[name] = (min(c.share for c in checks), all(c.passed for c in checks))
     return out
+
+
+def required_share(self_share: float | None) -> float:
+    """The share of judged times a statistic must hold (1 for a scalar: no self share)."""
+    if self_share is None or not math.isfinite(self_share):
+        return 1.0
+    return min(self_share, CAP) - SLACK
+
+
+def passes(verdict: Verdict, self_share: float | None) -> bool:
+    """The statistic's verdict over all its judged times (see the module docstring)."""
+    if len(verdict.ok) == 0:
+        return False
+    return verdict.share >= required_share(self_share) - 1e-12
 
 
 def fmt_band(band: Band, k: int | None, digits: int = 4) -> str:

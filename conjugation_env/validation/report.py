@@ -88,6 +88,16 @@ def _cell(value: Any) -> str:
     return str(value).replace("|", "\\|").replace("\n", " ")
 
 
+def _shown(r: dict[str, Any], key: str) -> str:
+    """A row's cell as the tables show it: a claim taken from the paper in quotation
+    marks (``[...]`` inside marks what the row tests of a longer sentence)."""
+    value = r[key]
+    if key == "claim" and str(r.get("source", "")).startswith("paper") and not str(
+            value).startswith(("\"", "“")):
+        return _cell(f"“{value}”")
+    return _cell(value)
+
+
 def write_summary(out: Path, rows: Sequence[dict[str, Any]], run_name: str,
                   parameter_notes: Sequence[str], measurement_notes: Sequence[str],
                   elapsed: float) -> None:
@@ -102,7 +112,7 @@ def write_summary(out: Path, rows: Sequence[dict[str, Any]], run_name: str,
              "", "| id | experiment | claim | source | measured | criterion | result |",
              "|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append("| " + " | ".join(_cell(r[k]) for k in (
+        lines.append("| " + " | ".join(_shown(r, k) for k in (
             "id", "experiment", "claim", "source", "measured", "criterion"))
             + f" | **{r['result']}** |")
     figures = sorted({r["figure"] for r in rows if r["figure"]})
@@ -144,13 +154,32 @@ def read_summary(path: str | Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
+def _group(rows: Sequence[dict[str, Any]], prefix: str) -> dict[str, Any]:
+    """One README row summing up the rows whose id starts with ``prefix + "-"`` (the
+    statistics of one reference comparison): how many pass, and which fail."""
+    group = [r for r in rows if r["id"].startswith(prefix + "-")]
+    failed = [r["id"][len(prefix) + 1:] for r in group if r["result"] != "PASS"]
+    return {"id": prefix, "experiment": group[0]["experiment"],
+            "claim": "every statistic of the reference code's runs, side by side",
+            "source": group[0]["source"],
+            "measured": (f"{len(group) - len(failed)} of {len(group)} statistics pass"
+                         + (f"; failing: {', '.join(failed)}" if failed else "")),
+            "result": "PASS" if not failed else "FAIL"}
+
+
 def readme_table(rows: Sequence[dict[str, Any]]) -> str:
     """The README's validation table of ``rows`` (:data:`README_COLUMNS`; the result
-    in bold), as Markdown lines ending in a newline."""
+    in bold), as Markdown lines ending in a newline: every claim of the paper except
+    the supplementary rows (ids ``S...``), then one row per reference comparison
+    (ids ``Rkind-statistic``, summed up by :func:`_group`)."""
     lines = ["| " + " | ".join(README_COLUMNS) + " |",
              "|" + "---|" * len(README_COLUMNS)]
-    for r in rows:
-        cells = [_cell(r[k]) for k in README_COLUMNS[:-1]] + [f"**{r['result']}**"]
+    shown = [r for r in rows if not r["id"].startswith(("S", "R"))]
+    prefixes = dict.fromkeys(r["id"].split("-")[0] for r in rows if r["id"].startswith("R")
+                             and "-" in r["id"])
+    shown += [_group(rows, p) for p in prefixes]
+    for r in shown:
+        cells = [_shown(r, k) for k in README_COLUMNS[:-1]] + [f"**{r['result']}**"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

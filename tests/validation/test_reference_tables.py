@@ -86,3 +86,19 @@ def test_self_check_gives_a_share_per_statistic():
     assert set(checked) >= {"N", "T", "Y", "mean_length"}
     assert all(0 <= share <= 1 for share, _ in checked.values())
     assert checked["N"] == (1.0, True)
+
+
+def test_the_verdict_is_calibrated_on_the_reference_s_own_chance_failures():
+    from conjugation_env.validation.reference_tables import Verdict, passes, required_share
+
+    def verdict(held: int, of: int) -> Verdict:
+        ok = np.arange(of) < held
+        return Verdict(np.arange(1.0, of + 1.0), ok, int(np.argmin(ok)) if held < of else 0)
+
+    assert required_share(1.0) == pytest.approx(0.90)   # capped at 95 %, less 5 points
+    assert required_share(0.80) == pytest.approx(0.75)  # a noisy statistic: its own share
+    assert required_share(None) == 1.0                  # a scalar must hold
+    assert passes(verdict(91, 100), 1.0) and not passes(verdict(89, 100), 1.0)
+    assert passes(verdict(76, 100), 0.8) and not passes(verdict(70, 100), 0.8)
+    assert passes(verdict(1, 1), None) and not passes(verdict(0, 1), None)
+    assert not passes(Verdict(np.zeros(0), np.zeros(0, dtype=bool), None), 1.0)
