@@ -45,11 +45,14 @@ class Elongation:
         n = cells.n
         ra, rb, depth = world.contacts()
         touching, _ = contact_pressure(n, ra, rb, depth)
-        pressure = chain_pressure(n, ra, rb, depth, world.space.collision_slop,
-                                  p.compression_transmission)
-        free = (touching < p.max_overlap) & (pressure <= p.max_compression * 2 * p.width)
-        full = cells.elongation >= math.ceil(p.length)
-        grow = np.flatnonzero(free & ~full)
+        free = touching < p.max_overlap
+        if p.compression_guard:
+            pressure = chain_pressure(n, ra, rb, depth, world.space.collision_slop,
+                                      p.compression_transmission)
+            free &= pressure <= p.max_compression * 2 * p.width
+        if not p.conjugating_cells_grow:
+            free &= cells.elongation < math.ceil(p.length)
+        grow = np.flatnonzero(free)
         if sim.strain_modulated and len(grow):  # growth modulation: grow with chance g
             grow = grow[sim.rng.random(len(grow)) < sim.strain_growth[cells.strain[grow]]]
         return grow

@@ -60,6 +60,14 @@ class Parameters:
                         "minutes", lo=0.0, lo_open=True)
     max_overlap: int = _p(5, "Pressure tolerance: a cell touching this many "
                           "shapes or more delays its growth", "touching shapes", lo=1)
+    compression_guard: bool = _p(
+        True, "Whether the compression guard (max_compression, "
+        "compression_transmission) also delays growth; the paper and the reference "
+        "code have only the max_overlap count", "", paper=False)
+    conjugating_cells_grow: bool = _p(
+        False, "Whether a full-length cell held by a pilus keeps elongating at growth "
+        "ticks (as the reference code does: it then divides longer than 2*length once "
+        "the pilus ends); false: elongation stops at full length", "", paper=False)
     max_compression: float = _p(
         0.1, "Compression guard: a cell whose chain pressure (the overlap its own "
         "contacts hold beyond the contact solver's slop, plus "
