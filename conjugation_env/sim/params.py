@@ -62,20 +62,23 @@ class Parameters:
                           "shapes or more delays its growth", "touching shapes", lo=1)
     compression_guard: bool = _p(
         True, "Whether the compression guard (max_compression, "
-        "compression_transmission) also delays growth; the paper and the reference "
-        "code have only the max_overlap count", "", paper=False)
+        "compression_transmission) also delays growth (the paper and the reference code "
+        "have only the max_overlap count). At the default max_compression it binds "
+        "where a closed space is squeezed full, hardly elsewhere", "", paper=False)
     conjugating_cells_grow: bool = _p(
-        False, "Whether a full-length cell held by a pilus keeps elongating at growth "
-        "ticks (as the reference code does: it then divides longer than 2*length once "
-        "the pilus ends); false: elongation stops at full length", "", paper=False)
+        True, "Whether a full-length cell held by a pilus keeps elongating at growth "
+        "ticks, as in the reference code (it then divides longer than 2*length once the "
+        "pilus ends); false: elongation stops at full length", "", paper=False)
     max_compression: float = _p(
-        0.1, "Compression guard: a cell whose chain pressure (the overlap its own "
+        2.0, "Compression guard: a cell whose chain pressure (the overlap its own "
         "contacts hold beyond the contact solver's slop, plus "
         "compression_transmission times the mean chain pressure of the cells "
-        "touching it) exceeds this fraction of the cell width 2*width also delays "
-        "its growth. The neighbour count alone never stops an aligned row squeezed "
-        "end to end (2 touching shapes), which then overlaps without bound",
-        "fraction of 2*width", lo=0.0, lo_open=True, paper=False)
+        "touching it) exceeds this many cell widths 2*width also delays its growth. "
+        "The neighbour count alone never stops an aligned row squeezed end to end (2 "
+        "touching shapes), which then overlaps without bound and pushes cells through "
+        "walls; 2 holds a packed box and blocks 0.2 % of the growth the count allows in "
+        "the reference pipe (0.1, the former default, froze crowded colonies)",
+        "cell widths 2*width", lo=0.0, lo_open=True, paper=False)
     compression_transmission: float = _p(
         0.9, "Fraction of the touching cells' mean chain pressure that a cell "
         "bears (compression guard): pressure travels about 1/(1 - this) "
@@ -124,9 +127,10 @@ class Parameters:
     flow_strength: float = _p(10.0, "Mean inlet speed of the fluid (the flow "
                               "field scales linearly with it; can change at any "
                               "iteration)", "lattice units/minute", lo=0.0, paper=False)
-    flow_drag: float = _p(1.0, "Rate at which a cell's velocity relaxes toward "
-                          "the local fluid velocity", "1/time unit", lo=0.0,
-                          paper=False)
+    flow_drag: float = _p(2.2, "Rate at which a cell's velocity relaxes toward "
+                          "the local fluid velocity (with damping, the whole relaxation "
+                          "toward the fluid; 2.2 = the former damping 0.3 plus drag 1)",
+                          "1/time unit", lo=0.0, paper=False)
     flow_compression: float = _p(0.2, "Compression guard of the flow: a cell with a "
                                  "contact deeper than this fraction of the cell width "
                                  "2*width is not pushed by the fluid in that iteration "
@@ -151,10 +155,16 @@ class Parameters:
                               "uniform rod) a rod sliding along a wall can jam, and "
                               "pymunk's solver then lets it sink into the wall", "",
                               lo=0.0, paper=False)
-    damping: float = _p(0.3, "Fraction of velocity a cell keeps after one time "
-                        "unit (pymunk Space.damping); cells on a surface are "
-                        "overdamped. Not in the paper's table", "fraction per time unit",
-                        lo=0.0, hi=1.0, lo_open=True, paper=False)
+    damping: float = _p(1.0, "Fraction of velocity a cell keeps after one time "
+                        "unit (pymunk Space.damping); 1 = none, as in the reference code "
+                        "(with flow, flow_drag relaxes cells toward the fluid)",
+                        "fraction per time unit", lo=0.0, hi=1.0, lo_open=True, paper=False)
+    rotational_inertia: float = _p(
+        5.0, "Multiplier of a rod's moment of inertia about its centre (1: a uniform "
+        "rigid rod). The reference code's bodies turn about a pole with the mass of a "
+        "birth cell, so they turn less readily than a free rod; 5 reproduces the "
+        "reference's pipe and surface statistics best (4 to 6 do alike, 3 and below "
+        "do not)", "", lo=0.0, lo_open=True, paper=False)
     iterations: int = _p(10, "Contact-solver iterations per physics step "
                          "(pymunk Space.iterations)", "", lo=1, paper=False)
     substeps: int = _p(1, "Physics substeps per iteration (each of "

@@ -135,10 +135,13 @@ class Physics:
         iteration.
         """
         sim = self.sim
-        if sim.cells.n == 0 or self.flow_strength == 0.0:
+        if sim.cells.n == 0:
             return
         world, p = sim.world, sim.params
-        fluid = self.flow_field.velocity(world.positions()) * self._flow_scale
+        if self.flow_strength == 0.0:  # still fluid: the drag relaxes cells toward rest
+            fluid = np.zeros((sim.cells.n, 2))
+        else:
+            fluid = self.flow_field.velocity(world.positions()) * self._flow_scale
         self._fluid = fluid
         ra, rb, depth = world.contacts()
         deep = depth > p.flow_compression * 2 * p.width
@@ -161,10 +164,12 @@ class Physics:
         damping**h the damping pymunk applies, e = d*exp(-flow_drag*h)), so
         that pymunk's velocity update gives ``u + (v - u)*e``: the surface
         friction and the drag relax a cell toward the moving fluid, not toward
-        rest.  (Forces act after pymunk has moved the bodies with their
-        previous velocity, as its own damping does.)  A cell shielded by the
-        flow's compression guard gets no force: only the surface friction acts
-        on it, as without a flow.
+        rest; and a torque ``I*omega*(e - d)/h`` (I the rod's moment of inertia),
+        so that its spin relaxes as ``omega*e``: the fluid's drag on a rotating rod.
+        (Forces act after pymunk has moved the bodies with their previous
+        velocity, as its own damping does.)  A cell shielded by the flow's
+        compression guard gets no force and no torque: only the surface friction
+        acts on it, as without a flow.
         """
         sim = self.sim
         sub, fluid, world = self._substeps_now, self._fluid, sim.world
@@ -179,12 +184,17 @@ class Physics:
             h = p.pymunk_steps / sub
             d = p.damping ** h
             e = d * math.exp(-p.flow_drag * h)
-            mass = world.rod_mass(p.length + sim.cells.elongation)[:, None]
+            length = p.length + sim.cells.elongation
+            mass = world.rod_mass(length)[:, None]
+            moment = world.rod_moment(length)
             if self._shielded is not None:
                 mass[self._shielded] = 0.0
+                moment[self._shielded] = 0.0
             push = mass * fluid * ((1.0 - e) / h)
+            spin = moment * ((e - d) / h)
             for _ in range(sub):
-                world.set_forces(mass * world.velocities() * ((e - d) / h) + push)
+                world.set_forces_and_torques(mass * world.velocities() * ((e - d) / h) + push,
+                                             spin * world.angular_velocities())
                 world.step(1, dt=h)
             self._fluid = self._shielded = None
         self.substeps_taken += sub

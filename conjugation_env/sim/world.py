@@ -48,6 +48,8 @@ class World:
         self.params = params
         self.scene = scene
         self._density = params.cell_density
+        #: Multiplier of every cell's moment of inertia (``rotational_inertia``).
+        self._inertia = params.rotational_inertia
         self.space = pymunk.Space()
         self.space.iterations = params.iterations
         self.space.damping = params.damping
@@ -132,6 +134,8 @@ class World:
         shape.friction = self.params.bac_friction
         shape.filter = CELL_FILTER
         self.space.add(body, shape)
+        if self._inertia != 1.0:  # the space has summed the shape's mass into the body
+            body.moment = self._inertia * body.moment
         self.bodies.append(body)
         self.shapes.append(shape)
         self._ids_list.append(body.id)
@@ -143,17 +147,23 @@ class World:
         pymunk has no bulk shape API, so this is one loop over the resized
         cells, calling Chipmunk directly (``cpSegmentShapeSetEndpoints`` is
         what ``Segment.unsafe_set_endpoints`` calls; ``cpShapeSetMass``
-        recomputes the body's mass and moment from the new geometry).
+        recomputes the body's mass and moment from the new geometry, and the
+        moment is then scaled by ``rotational_inertia``).
         """
         half = 0.5 * np.asarray(total_lengths, dtype=float) - self.params.width
         mass = self._density * rod_area(self.params.width, np.asarray(total_lengths, float))
         shapes, set_ends, set_mass = self.shapes, _lib.cpSegmentShapeSetEndpoints, \
             _lib.cpShapeSetMass
+        inertia, bodies = self._inertia, self.bodies
+        get_moment, set_moment = _lib.cpBodyGetMoment, _lib.cpBodySetMoment
         for row, h, m in zip(np.asarray(rows).tolist(), half.tolist(), mass.tolist(),
                              strict=True):
             cp = shapes[row]._shape
             set_ends(cp, (-h, 0.0), (h, 0.0))
             set_mass(cp, m)
+            if inertia != 1.0:
+                cb = bodies[row]._body
+                set_moment(cb, inertia * get_moment(cb))
 
     def remove_row(self, row: int) -> None:
         """Remove the body of ``row``; the last row moves into it (as in pymunk)."""
@@ -290,6 +300,24 @@ class World:
     def set_forces(self, f: np.ndarray) -> None:
         """Set the force on every cell for the next step (pymunk clears it after)."""
         self._write(BF.FORCE, f)
+
+    def set_forces_and_torques(self, f: np.ndarray, torque: np.ndarray) -> None:
+        """Set the force ``(n, 2)`` and the torque ``(n,)`` on every cell for the next
+        step (pymunk clears both after it)."""
+        fields = BF.FORCE | BF.TORQUE
+        layout = batch.get_body_layout(fields)
+        rec = np.empty((len(self.bodies), layout.float_stride))
+        f0, t0 = layout[BF.FORCE][0], layout[BF.TORQUE][0]
+        rec[:, f0:f0 + 2] = f
+        rec[:, t0] = torque
+        self._write(fields, rec)
+
+    def rod_moment(self, total_length: np.ndarray) -> np.ndarray:
+        """Moment of inertia of rods of tip-to-tip ``total_length`` about their centres
+        (pymunk's, for the capsule's mass, times ``rotational_inertia``)."""
+        length = np.asarray(total_length, dtype=float)
+        w = self.params.width
+        return self._inertia * self.rod_mass(length) * (length * length + 4 * w * w) / 12.0
 
     def set_poses(self, xy: np.ndarray, angle: np.ndarray) -> None:
         """Write all cell centres and angles at once, and stop every cell."""

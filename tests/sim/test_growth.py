@@ -160,7 +160,7 @@ def test_mass_follows_the_area_as_cells_grow_and_divide():
             mass = p.cell_density * rod_area(p.width, total)
             assert body.mass == pytest.approx(mass, rel=1e-12)
             moment = pymunk.moment_for_segment(mass, shape.a, shape.b, shape.radius)
-            assert body.moment == pytest.approx(moment, rel=1e-9)
+            assert body.moment == pytest.approx(p.rotational_inertia * moment, rel=1e-9)
     assert sim.ledger.counts()["divided"] >= 1
     newborn = make_sim([])
     newborn.add_cell(50, 50, 0.0, RECIPIENT)

@@ -80,9 +80,10 @@ def test_compression_transmission_range_is_enforced(value):
         Parameters(compression_transmission=value)
 
 
-def squeezed_row(transmission: float):
+def squeezed_row(transmission: float, **parameters):
     """Twelve cells end to end in a closed slot 2 units longer than the row, growing
-    every 3 iterations."""
+    every 3 iterations (a guard threshold of 0.1 cell widths unless told otherwise:
+    the mechanism at a threshold it reaches at once)."""
     n, pitch = 12, 15.25
     x0, x1 = 20.0, 20.0 + n * pitch + 2.0
     walls = [{"points": [[x0 - 5, 14], [x1 + 5, 14], [x1 + 5, 36], [x0 - 5, 36],
@@ -90,8 +91,8 @@ def squeezed_row(transmission: float):
     pops = [{"role": "recipient", "count": n, "placement": "lattice", "orientation": 0,
              "region": [x0 + 1, 19.5, x1 - 1, 30.5]}]
     return make_sim(["growth"], width=x1 + 30, height=50, walls=walls, populations=pops,
-                    parameters={"growth_speed": 3,
-                                "compression_transmission": transmission})
+                    parameters={"growth_speed": 3, "max_compression": 0.1,
+                                "compression_transmission": transmission, **parameters})
 
 
 def test_cells_under_a_squeezed_chain_stop_growing():
@@ -120,6 +121,29 @@ def test_cells_under_a_squeezed_chain_stop_growing():
             assert held > 0
     assert grown[0.9] == 12 < grown[0.0]
     assert final[0.9] < 0.1 < final[0.0]
+
+
+def _worst_overlap(sim, iterations: int) -> float:
+    worst = 0.0
+    for _ in range(iterations):
+        sim.step()
+        worst = max(worst, sample_metrics(sim)["overlap_max"])
+    return worst
+
+
+def test_the_default_guard_holds_a_squeezed_row_that_the_count_never_stops():
+    """Why the guard stays on (at 3 cell widths of chain pressure, where it blocks no
+    growth in the reference pipe, the surface, the channel or the traps): a row
+    squeezed end to end touches 2 shapes per cell, so the paper's count never stops
+    it.  Measured: 0.49 cell widths of overlap and 36 units grown with the default
+    guard; 1.72 and 352 units without it."""
+    held = squeezed_row(0.9, max_compression=3.0)
+    assert held.params.compression_guard
+    assert _worst_overlap(held, 120) < 0.6
+    assert int(held.cells.elongation.sum()) < 60
+    free = squeezed_row(0.9, max_compression=3.0, compression_guard=False)
+    assert _worst_overlap(free, 120) > 1.0
+    assert int(free.cells.elongation.sum()) > 200
 
 
 def test_the_direct_kernel_gives_the_same_sums_as_the_scipy_product(monkeypatch):

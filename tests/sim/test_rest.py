@@ -59,11 +59,12 @@ def test_stop_resting_zeroes_only_what_cannot_move_a_cell():
 
 
 def test_a_long_quiet_colony_has_no_subnormal_speed_or_impulse():
-    """The plain surface with the default c_time 10 (pili too short to keep cells
-    moving): without the rest pass 86 % of its speeds were subnormal after 4500
-    iterations (and every step 7x slower)."""
+    """The plain surface with c_time 10 (pili too short to keep cells moving) and
+    damping 0.3 (resting speeds shrink by 0.786 per iteration): without the rest pass
+    86 % of its speeds were subnormal after 4500 iterations (and every step 7x
+    slower)."""
     sc = load_scene("plain")
-    sim = Simulator(sc, sc.build_parameters({"c_time": 10}), seed=1)
+    sim = Simulator(sc, sc.build_parameters({"c_time": 10, "damping": 0.3}), seed=1)
     sim.run(4500)
     assert sim.cells.n > 800
     v, w = sim.world.velocities(), sim.world.angular_velocities()

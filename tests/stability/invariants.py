@@ -8,6 +8,7 @@ import numpy as np
 
 from conjugation_env.sim import Simulator
 from conjugation_env.sim.metrics import sample_metrics
+from conjugation_env.validation.reference_stats import cell_axes, overlap_shares
 
 Rect = tuple[float, float, float, float]
 
@@ -22,7 +23,15 @@ class InvariantChecker:
     * with ``escape_grace``: a cell centre may be outside ``regions`` (a cell just
       carried past an open boundary, washed out at the next iteration) but never
       at two checks in a row;
-    * ``overlap_max`` (metrics, in cell widths 2*width) at most ``overlap_bound``;
+    * ``overlap_max`` (metrics: the deepest contact, in cell widths 2*width) at most
+      ``overlap_bound``;
+    * the overlap area over the whole colony (each pair once, over the total cell
+      area): its mean over the checks at most ``mean_overlap_bound`` (default 0.042:
+      the most the reference code's own pipe holds at 900 minutes, 3.7 % on average;
+      asserted by :meth:`run` at the end, or :meth:`assert_mean_overlap`) and at no
+      check above ``peak_overlap_bound`` (0.07); and no cell more than
+      ``cell_overlap_bound`` (one half) of its area overlapped for more than
+      ``overlapped_iterations`` iterations in a row (as seen at the checks);
     * ``sim.check_invariants()`` (rows == ledger, pili only between living,
       conjugating cells) and the ledger balance created == alive + divided + washed out.
     """
@@ -31,14 +40,26 @@ class InvariantChecker:
     made: list[InvariantChecker] = []
 
     def __init__(self, sim: Simulator, regions: Sequence[Rect] | None = None, *,
-                 overlap_bound: float = 0.6, escape_grace: bool = False) -> None:
+                 overlap_bound: float = 1.0, mean_overlap_bound: float = 0.042,
+                 peak_overlap_bound: float = 0.07, cell_overlap_bound: float = 0.5,
+                 overlapped_iterations: int = 20,
+                 escape_grace: bool = False) -> None:
         InvariantChecker.made.append(self)
         self.sim = sim
         self.regions = list(regions) if regions is not None else [
             (0.0, 0.0, sim.scene.width, sim.scene.height)]
         self.overlap_bound = overlap_bound
+        self.mean_overlap_bound = mean_overlap_bound
+        self.peak_overlap_bound = peak_overlap_bound
+        self.overlap_shares: list[float] = []
+        self.cell_overlap_bound = cell_overlap_bound
+        self.overlapped_iterations = overlapped_iterations
         self.escape_grace = escape_grace
         self.worst_overlap = 0.0
+        self.worst_mean_overlap = 0.0
+        self.worst_cell_overlap = 0.0
+        self._overlapped_since: int | None = None
+        self.longest_overlapped = 0
         self.checks = 0
         self.escapes_forgiven = 0
         self._outside_before: set[int] = set()
@@ -77,10 +98,42 @@ class InvariantChecker:
         self.worst_overlap = max(self.worst_overlap, m["overlap_max"])
         assert m["overlap_max"] <= self.overlap_bound, (
             f"{where}: overlap_max {m['overlap_max']:.3f} > {self.overlap_bound} cell widths")
+        self._check_overlap_areas(where)
         sim.check_invariants()
         c = sim.ledger.counts()
         assert c["created"] == c["alive"] + c["divided"] + c["washed_out"], f"{where}: {c}"
         assert c["alive"] == sim.cells.n
+
+    def _check_overlap_areas(self, where: str) -> None:
+        """The overlap areas (exact capsule geometry): the colony's share and the most
+        overlapped cell's share of its own area."""
+        sim, p = self.sim, self.sim.params
+        ends = cell_axes(sim.world.positions(), sim.world.angles(),
+                         p.length + sim.cells.elongation, p.width)
+        mean, worst_cell = overlap_shares(*ends, p.width)
+        self.worst_mean_overlap = max(self.worst_mean_overlap, mean)
+        self.worst_cell_overlap = max(self.worst_cell_overlap, worst_cell)
+        self.overlap_shares.append(mean)
+        assert mean <= self.peak_overlap_bound, (
+            f"{where}: overlap area {mean:.3f} of the cells' area > {self.peak_overlap_bound}")
+        if worst_cell <= self.cell_overlap_bound:
+            self._overlapped_since = None
+            return
+        if self._overlapped_since is None:
+            self._overlapped_since = sim.iteration
+        run = sim.iteration - self._overlapped_since
+        self.longest_overlapped = max(self.longest_overlapped, run)
+        assert run <= self.overlapped_iterations, (
+            f"{where}: a cell more than {self.cell_overlap_bound:.0%} overlapped for "
+            f"{run} iterations (worst {worst_cell:.2f})")
+
+    def assert_mean_overlap(self) -> None:
+        """The colony's overlap share, averaged over the checks so far, is at most
+        ``mean_overlap_bound``."""
+        mean = float(np.mean(self.overlap_shares)) if self.overlap_shares else 0.0
+        assert mean <= self.mean_overlap_bound, (
+            f"overlap area {mean:.4f} of the cells' area on average over {self.checks} "
+            f"checks > {self.mean_overlap_bound}")
 
     def summary(self) -> dict:
         """What this checker saw, for the stability report."""
@@ -89,6 +142,11 @@ class InvariantChecker:
                 "minutes": round(sim.minutes, 1), "cells": sim.cells.n,
                 "created": c["created"], "divided": c["divided"],
                 "washed_out": c["washed_out"], "worst_overlap": round(self.worst_overlap, 3),
+                "worst_mean_overlap_area": round(self.worst_mean_overlap, 4),
+                "time_mean_overlap_area": round(float(np.mean(self.overlap_shares)), 4)
+                if self.overlap_shares else 0.0,
+                "worst_cell_overlap_area": round(self.worst_cell_overlap, 3),
+                "longest_overlapped_iterations": self.longest_overlapped,
                 "overlap_bound": self.overlap_bound, "substeps": sim.substeps_taken,
                 "escapes_forgiven": self.escapes_forgiven}
 
@@ -98,3 +156,4 @@ class InvariantChecker:
             self.sim.step()
             if k % every == 0 or k == iterations:
                 self.check()
+        self.assert_mean_overlap()
