@@ -1,0 +1,104 @@
+"""The mechanics issue's headline statistics of the reference code's pipe and surface.
+
+Runs ``reference_pipe`` (900 min) or ``reference_surface`` (400 min) for ``--seeds``
+replicates (seeds 1000 + k, as the validation) with optional parameter overrides and
+an optional starting cell count, and prints the statistics the mechanics were judged
+by, as mean and sd over replicates:
+
+* pipe: cells washed out by 600 and 900 min; over the samples of 600-900 min, the
+  velocity slope over 20 min (1/min), the density of the centre box, the ordering
+  (mean |cos| to the axis), the living cells and the overlap area over the cell
+  area; the living cells at 900 min;
+* surface: the living cells at 300 and 400 min.
+
+The full comparison, every statistic at every time against the reference's own
+tables, is the validation's experiment 6 (``conjugation-env validate``).  Examples::
+
+    python benchmarks/reference_side_by_side.py pipe
+    python benchmarks/reference_side_by_side.py pipe --count 40
+    python benchmarks/reference_side_by_side.py pipe --set compression_guard=false
+    python benchmarks/reference_side_by_side.py surface --seeds 20
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+
+import numpy as np
+
+from conjugation_env.runs import Observer, RunSpec, run, sample_iteration
+from conjugation_env.sim import load_scene
+from conjugation_env.sim.params import ParameterError, Parameters
+from conjugation_env.validation.experiments.reference import KINDS, SCENES
+from conjugation_env.validation.reference_stats import Recorder
+
+
+def replicate(kind: str, seed: int, overrides: dict, count: int | None) -> dict:
+    """One replicate's series (``Recorder.result``)."""
+    _, end, interval = KINDS[kind]
+    scene = load_scene(SCENES[kind])
+    if count is not None:
+        scene = dataclasses.replace(scene, populations=tuple(
+            dataclasses.replace(p, count=count) for p in scene.populations))
+    sim = RunSpec(scene, overrides, seed=seed, minutes=end).simulator()
+    rec = Recorder(sim, kind, interval, end)
+    observers = [Observer(rec.sample, minutes=interval)]
+    if kind == "surface":
+        observers.append(Observer(rec.watch, iterations=1))
+    run(sim, observers, until=sample_iteration(sim.params, end))
+    return rec.result(sim)
+
+
+def summarise(kind: str, results: list[dict]) -> dict[str, tuple[float, float]]:
+    """Mean and sd over replicates of each headline statistic."""
+    t = np.asarray(results[0]["t"])
+
+    def series(name: str) -> np.ndarray:
+        return np.array([r["series"][name] for r in results], dtype=float)
+
+    def at(name: str, minute: float) -> np.ndarray:
+        return series(name)[:, int(np.argmin(np.abs(t - minute)))]
+
+    def band(v: np.ndarray) -> tuple[float, float]:
+        return float(np.mean(v)), float(np.std(v, ddof=1)) if len(v) > 1 else 0.0
+
+    if kind == "surface":
+        return {"N_300": band(at("N", 300)), "N_400": band(at("N", 400))}
+    late = (t >= 600) & (t <= 900)
+    out = {"washed_600": band(at("washed", 600)), "washed_900": band(at("washed", 900))}
+    for name in ("vel_b_20", "density_centre", "ordering", "N", "overlap_frac"):
+        out[f"{name}_600_900"] = band(np.nanmean(series(name)[:, late], axis=1))
+    out["N_900"] = band(at("N", 900))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("kind", choices=sorted(KINDS))
+    ap.add_argument("--seeds", type=int, default=12, help="replicates (default 12)")
+    ap.add_argument("--count", type=int, default=None,
+                    help="starting cells of every population (default: the scene's)")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="parameter override (repeatable)")
+    args = ap.parse_args()
+    if args.seeds < 1:
+        ap.error(f"--seeds={args.seeds}: expected >= 1")
+    if args.count is not None and args.count < 1:
+        ap.error(f"--count={args.count}: expected >= 1")
+    try:
+        overrides = dict(Parameters.parse_assignment(a) for a in args.set)
+        load_scene(SCENES[args.kind]).build_parameters(overrides)
+    except ParameterError as e:
+        ap.error(str(e))
+    t0 = time.process_time()
+    results = [replicate(args.kind, 1000 + k, overrides, args.count) for k in range(args.seeds)]
+    stats = summarise(args.kind, results)
+    print(json.dumps({"kind": args.kind, "seeds": args.seeds, "count": args.count,
+                      "overrides": overrides, "cpu_s": round(time.process_time() - t0, 1),
+                      **{k: [round(m, 5), round(s, 5)] for k, (m, s) in stats.items()}}))
+
+
+if __name__ == "__main__":
+    main()
