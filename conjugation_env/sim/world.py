@@ -14,7 +14,9 @@ differs).
 
 from __future__ import annotations
 
+import functools
 import math
+import operator
 
 import numpy as np
 import pymunk
@@ -88,7 +90,6 @@ class World:
         self._arb_cols = (alay[AF.BODY_A_ID][0], alay[AF.BODY_B_ID][0],
                           alay[AF.CONTACT_COUNT][0], alay[AF.DISTANCE_1][0],
                           alay[AF.DISTANCE_2][0])
-        self._pos_layout = batch.get_body_layout(BF.POSITION)
         self._state: np.ndarray | None = None
         self._static_rec: dict[batch.BodyFields, np.ndarray] = {}
         self._order_checked = True
@@ -289,6 +290,19 @@ class World:
         batch.set_space_bodies(self.space, fields, buf)
         self._state = None
 
+    def _write_columns(self, columns: dict[batch.BodyFields, np.ndarray | float]) -> None:
+        """Write several body fields of every cell at once: ``columns`` maps each field
+        to its values (rows in order; ``(n, 2)`` for a vector field, ``(n,)`` for a
+        scalar one, or one number for every cell)."""
+        fields = functools.reduce(operator.or_, columns)
+        layout = batch.get_body_layout(fields)
+        rec = np.empty((len(self.bodies), layout.float_stride))
+        for field, values in columns.items():
+            start, width = layout[field]
+            rec[:, start:start + width] = (np.reshape(values, (-1, width))
+                                           if np.ndim(values) else values)
+        self._write(fields, rec)
+
     def set_positions(self, xy: np.ndarray) -> None:
         """Write all cell centres at once (rows in order)."""
         self._write(BF.POSITION, xy)
@@ -304,13 +318,7 @@ class World:
     def set_forces_and_torques(self, f: np.ndarray, torque: np.ndarray) -> None:
         """Set the force ``(n, 2)`` and the torque ``(n,)`` on every cell for the next
         step (pymunk clears both after it)."""
-        fields = BF.FORCE | BF.TORQUE
-        layout = batch.get_body_layout(fields)
-        rec = np.empty((len(self.bodies), layout.float_stride))
-        f0, t0 = layout[BF.FORCE][0], layout[BF.TORQUE][0]
-        rec[:, f0:f0 + 2] = f
-        rec[:, t0] = torque
-        self._write(fields, rec)
+        self._write_columns({BF.FORCE: f, BF.TORQUE: torque})
 
     def rod_moment(self, total_length: np.ndarray) -> np.ndarray:
         """Moment of inertia of rods of tip-to-tip ``total_length`` about their centres
@@ -321,13 +329,8 @@ class World:
 
     def set_poses(self, xy: np.ndarray, angle: np.ndarray) -> None:
         """Write all cell centres and angles at once, and stop every cell."""
-        fields = BF.POSITION | BF.ANGLE | BF.VELOCITY | BF.ANGULAR_VELOCITY
-        layout = batch.get_body_layout(fields)
-        rec = np.zeros((len(self.bodies), layout.float_stride))
-        p0, a0 = layout[BF.POSITION][0], layout[BF.ANGLE][0]
-        rec[:, p0:p0 + 2] = xy
-        rec[:, a0] = angle
-        self._write(fields, rec)
+        self._write_columns({BF.POSITION: xy, BF.ANGLE: angle, BF.VELOCITY: 0.0,
+                             BF.ANGULAR_VELOCITY: 0.0})
 
     def stop_resting(self, speed: float, arm: float, impulse: float) -> int:
         """Set to exactly 0 every cell velocity component below ``speed``, every
@@ -346,13 +349,8 @@ class World:
             slow_w = (np.abs(w) * arm < speed) & (w != 0.0)
             zeroed = int(slow_v.sum() + slow_w.sum())
             if zeroed:
-                fields = BF.VELOCITY | BF.ANGULAR_VELOCITY
-                layout = batch.get_body_layout(fields)
-                rec = np.empty((len(self.bodies), layout.float_stride))
-                v0, w0 = layout[BF.VELOCITY][0], layout[BF.ANGULAR_VELOCITY][0]
-                rec[:, v0:v0 + 2] = np.where(slow_v, 0.0, v)
-                rec[:, w0] = np.where(slow_w, 0.0, w)
-                self._write(fields, rec)
+                self._write_columns({BF.VELOCITY: np.where(slow_v, 0.0, v),
+                                     BF.ANGULAR_VELOCITY: np.where(slow_w, 0.0, w)})
         arbiters: list = []
         handle = _ffi.new_handle(arbiters)
         _lib.cpSpaceEachCachedArbiter(self.space._space, _lib.ext_cpArbiterIteratorFunc, handle)
