@@ -119,6 +119,7 @@ from ..checks import integer, number
 from ..sim.scene import Scene
 from ..sim.simulator import Simulator
 from .engine import CACHE_SIZE, EngineSettings, EpisodeEngine, decision_count
+from .episodes import CONJUGATION
 from .observation import (
     GRID_SHAPE,
     MAX_FLOW,
@@ -138,8 +139,8 @@ __all__ = ["ConjugationEnv", "ACTION_MODES", "decision_count"]
 ACTION_MODES = ("mix", "flow", "flow+mix")
 #: Defaults of the general env (the mixing experiment).
 SCENE = "mixing"
-DECISION_MINUTES = 20.0
-START_MINUTES = 120.0
+DECISION_MINUTES = CONJUGATION.decision_minutes
+START_MINUTES = CONJUGATION.start_minutes
 MIX_BUDGET = 1
 #: Second action component above which a "flow+mix" action mixes.
 MIX_THRESHOLD = 0.0

@@ -51,22 +51,20 @@ from typing import Any
 
 from ..sim.scene import Scene
 from .conjugation import ConjugationEnv
-from .engine import decision_count
+from .episodes import FLOW
 
 __all__ = ["FlowEnv", "SCENE", "DECISION_MINUTES", "START_MINUTES", "END_MINUTES", "MAX_FLOW",
            "MAX_EPISODE_STEPS"]
 
 SCENE = "traps"
-#: Simulated minutes between decisions.
-DECISION_MINUTES = 20.0
-#: Pre-growth before the first decision (simulated minutes).
-START_MINUTES = 100.0
-#: End of the episode (the traps scene's duration).
-END_MINUTES = 600.0
+#: Simulated minutes between decisions, the pre-growth before the first decision
+#: and the end of the episode (the traps scene's duration).
+DECISION_MINUTES, START_MINUTES, END_MINUTES = (
+    FLOW.decision_minutes, FLOW.start_minutes, FLOW.end_minutes)
 #: Flow at action +1 (lattice units per minute; traps:strong).
 MAX_FLOW = 150.0
 #: Decisions per episode with the defaults (the registered TimeLimit).
-MAX_EPISODE_STEPS = decision_count(START_MINUTES, END_MINUTES, DECISION_MINUTES)
+MAX_EPISODE_STEPS = FLOW.decisions
 
 
 class FlowEnv(ConjugationEnv):

@@ -49,22 +49,20 @@ from typing import Any
 
 from ..sim.scene import Scene
 from .conjugation import ConjugationEnv
-from .engine import decision_count
+from .episodes import MIXING
 
 __all__ = ["MixingEnv", "SCENE", "DECISION_MINUTES", "START_MINUTES", "END_MINUTES",
            "MIX_BUDGET", "MAX_EPISODE_STEPS"]
 
 SCENE = "mixing"
-#: Simulated minutes between decisions.
-DECISION_MINUTES = 20.0
-#: Pre-growth before the first decision (simulated minutes).
-START_MINUTES = 120.0
-#: End of the episode: Y is read at 560 min, as in the paper.
-END_MINUTES = 560.0
+#: Simulated minutes between decisions, the pre-growth before the first decision
+#: and the end of the episode (Y is read at 560 min, as in the paper).
+DECISION_MINUTES, START_MINUTES, END_MINUTES = (
+    MIXING.decision_minutes, MIXING.start_minutes, MIXING.end_minutes)
 #: Mixes per episode (the paper mixes once).
 MIX_BUDGET = 1
 #: Decisions per episode with the defaults (the registered TimeLimit).
-MAX_EPISODE_STEPS = decision_count(START_MINUTES, END_MINUTES, DECISION_MINUTES)
+MAX_EPISODE_STEPS = MIXING.decisions
 
 
 class MixingEnv(ConjugationEnv):

@@ -51,11 +51,17 @@ def test_module_prefixed_id_works_without_our_import():
 
 
 @pytest.mark.parametrize("order", ["import conjugation_env; import gymnasium as gym",
-                                   "import gymnasium as gym; import conjugation_env"])
+                                   "import gymnasium as gym; import conjugation_env",
+                                   # gymnasium's first import then comes from inside an
+                                   # env module, still half imported
+                                   "import conjugation_env.envs.mixing; import gymnasium as gym",
+                                   "from conjugation_env.envs import FlowEnv; "
+                                   "import gymnasium as gym"])
 def test_either_import_order_registers(order):
     res = _run(f"{order}; print(gym.make('conjugation_env/Flow-v0').spec.max_episode_steps)")
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "25"
+    assert "registering the gymnasium envs failed" not in res.stderr
 
 
 def test_core_imports_without_gymnasium_and_never_pulls_it_in():
