@@ -326,7 +326,8 @@ def accuracy_preset(name: Any) -> dict[str, Any]:
 
 
 def rod_area(width: float, length: float) -> float:
-    """Area of a rounded rod of radius ``width`` and tip-to-tip ``length``."""
+    """Area of a rounded rod of radius ``width`` and tip-to-tip ``length`` (square
+    lattice units; ``length`` may be an array of lengths)."""
     return 2.0 * width * (length - 2.0 * width) + math.pi * width * width
 
 

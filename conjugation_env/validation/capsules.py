@@ -25,7 +25,6 @@ Everything is vectorised over cells or pairs of cells: no Python loop per cell.
 * :func:`capsule_pair_areas`: the overlap area of each pair of capsules;
 * :func:`segment_distances`: the distance between pairs of segments (which pairs
   of capsules can overlap, and how deep a cell reaches into a wall);
-* :func:`capsule_area`: the area of whole capsules.
 
 Areas are in lattice units squared.
 """
@@ -37,8 +36,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["capsule_box_areas", "capsule_pair_areas", "segment_distances", "capsule_area",
-           "EPS"]
+from ..sim.params import rod_area
+
+__all__ = ["capsule_box_areas", "capsule_pair_areas", "segment_distances", "EPS"]
 
 #: Distance (lattice units) by which the inside tests break ties on a shared boundary.
 EPS = 1e-7
@@ -56,12 +56,6 @@ class _Cutter(NamedTuple):
     offsets: np.ndarray
     centres: np.ndarray
     inside: Inside
-
-
-def capsule_area(w: float, length: np.ndarray) -> np.ndarray:
-    """Area of capsules of half-width ``w`` and tip-to-tip ``length`` (lattice units)."""
-    length = np.asarray(length, dtype=float)
-    return 2.0 * w * (length - 2.0 * w) + np.pi * w * w
 
 
 def _axes(p: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -249,7 +243,7 @@ def capsule_box_areas(p: np.ndarray, q: np.ndarray, w: float,
     lo, hi = np.minimum(p, q) - w, np.maximum(p, q) + w
     out = np.zeros(len(p))
     whole = (lo[:, 0] >= x0) & (hi[:, 0] <= x1) & (lo[:, 1] >= y0) & (hi[:, 1] <= y1)
-    out[whole] = capsule_area(w, np.linalg.norm(q[whole] - p[whole], axis=1) + 2.0 * w)
+    out[whole] = rod_area(w, np.linalg.norm(q[whole] - p[whole], axis=1) + 2.0 * w)
     cut = ~whole & (hi[:, 0] > x0) & (lo[:, 0] < x1) & (hi[:, 1] > y0) & (lo[:, 1] < y1)
     if not cut.any():
         return out

@@ -73,8 +73,9 @@ from scipy.spatial import cKDTree
 
 from ..sim.cells import DIVIDED, DONOR, RECIPIENT, TRANSCONJUGANT, WASHED_OUT
 from ..sim.metrics import Positions, matched_centres, tracked_positions
+from ..sim.params import rod_area
 from ..sim.simulator import Simulator
-from .capsules import capsule_area, capsule_box_areas, capsule_pair_areas, segment_distances
+from .capsules import capsule_box_areas, capsule_pair_areas, segment_distances
 
 __all__ = ["PIPE_SERIES", "SURFACE_SERIES", "PIPE_SCALARS", "SURFACE_SCALARS", "REGION",
            "Recorder", "cell_axes", "overlap_shares", "box_density", "wall_reach",
@@ -129,7 +130,7 @@ def overlap_shares(p: np.ndarray, q: np.ndarray, w: float) -> tuple[float, float
     n = len(p)
     if n < 2:
         return 0.0, 0.0
-    area = capsule_area(w, np.linalg.norm(q - p, axis=1) + 2 * w)
+    area = rod_area(w, np.linalg.norm(q - p, axis=1) + 2 * w)
     centre = 0.5 * (p + q)
     reach = float(np.max(np.linalg.norm(q - p, axis=1))) + 2 * w  # centres nearer can overlap
     pairs = cKDTree(centre).query_pairs(reach, output_type="ndarray")
@@ -155,7 +156,7 @@ def box_density(p: np.ndarray, q: np.ndarray, w: float,
     centre = 0.5 * (p + q)
     inside = ((centre[:, 0] >= x0) & (centre[:, 0] < x1) & (centre[:, 1] >= y0)
               & (centre[:, 1] <= y1))
-    area = capsule_area(w, np.linalg.norm(q - p, axis=1) + 2 * w)
+    area = rod_area(w, np.linalg.norm(q - p, axis=1) + 2 * w)
     return (float(capsule_box_areas(p, q, w, box).sum() / size),
             float(area[inside].sum() / size), int(inside.sum()))
 

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
+from conjugation_env.sim.params import rod_area
 from conjugation_env.validation.capsules import (
-    capsule_area,
     capsule_box_areas,
     capsule_pair_areas,
     segment_distances,
@@ -72,13 +72,13 @@ def test_cells_in_one_line_overlap_as_a_shorter_capsule_or_a_lens(shift):
 
 def test_identical_disjoint_and_touching_cells():
     assert pair((0, 0), (10, 0), (0, 0), (10, 0)) == pytest.approx(
-        float(capsule_area(W, 20.0)), rel=1e-12)
+        float(rod_area(W, 20.0)), rel=1e-12)
     assert pair((0, 0), (10, 0), (0, 30), (10, 30)) == 0.0
     # touching along their straight edges from outside: no shared area
     assert pair((0, 0), (10, 0), (0, 2 * W), (10, 2 * W)) == pytest.approx(0.0, abs=1e-9)
     # a short cell inside a long one's outline (same axis): its own area
     assert pair((-20, 0), (20, 0), (-2, 0), (2, 0)) == pytest.approx(
-        float(capsule_area(W, 14.0)), rel=1e-12)
+        float(rod_area(W, 14.0)), rel=1e-12)
 
 
 def test_pairs_are_symmetric_and_invariant_under_moves():
@@ -113,7 +113,7 @@ def test_capsules_in_a_box():
     p = np.array([[200.0, 75.0], [145.0, 75.0], [0.0, 75.0], [150.0, 75.0], [300.0, 47.5]])
     q = np.array([[210.0, 75.0], [155.0, 75.0], [10.0, 75.0], [160.0, 75.0], [310.0, 47.5]])
     got = capsule_box_areas(p, q, W, box)
-    whole = float(capsule_area(W, 20.0))
+    whole = float(rod_area(W, 20.0))
     assert got[0] == pytest.approx(whole, rel=1e-12)            # inside
     assert got[1] == pytest.approx(whole / 2, rel=1e-12)        # cut through its middle
     assert got[2] == 0.0                                        # outside

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from conjugation_env.sim import Simulator, scene_from_mapping
-from conjugation_env.validation.capsules import capsule_area, capsule_pair_areas
+from conjugation_env.sim.params import rod_area
+from conjugation_env.validation.capsules import capsule_pair_areas
 from conjugation_env.validation.reference_stats import (
     Recorder,
     box_density,
@@ -42,7 +43,7 @@ def test_cell_axes_span_the_core():
 def test_overlap_shares_of_two_overlapping_cells_and_a_free_one():
     p, q = rods([[100, 50], [100, 58], [300, 50]], [0, 0, 90], [20, 20, 20])
     shared = float(capsule_pair_areas(p[:1], q[:1], p[1:2], q[1:2], W)[0])
-    area = float(capsule_area(W, 20.0))
+    area = float(rod_area(W, 20.0))
     frac, worst = overlap_shares(p, q, W)
     assert frac == pytest.approx(shared / (3 * area), rel=1e-12)  # each pair once
     assert worst == pytest.approx(shared / area, rel=1e-12)
@@ -57,7 +58,7 @@ def test_box_density_clips_the_outline_and_counts_centres():
     # one across x = 450 with its centre outside
     p, q = rods([[300, 75], [150, 75], [452, 75]], [0, 0, 0], [20, 20, 20])
     dens, dens_c, n = box_density(p, q, W, box)
-    area = float(capsule_area(W, 20.0))
+    area = float(rod_area(W, 20.0))
     size = 300 * 65
     right = 2 * W * 3 + math.pi * W * W / 2  # x 442-450 of the cell spanning 442-462
     assert dens == pytest.approx((area + area / 2 + right) / size, rel=1e-12)
