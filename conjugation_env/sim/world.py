@@ -91,7 +91,7 @@ class World:
                           alay[AF.CONTACT_COUNT][0], alay[AF.DISTANCE_1][0],
                           alay[AF.DISTANCE_2][0])
         self._state: np.ndarray | None = None
-        self._static_rec: dict[batch.BodyFields, np.ndarray] = {}
+        self._layouts: dict[batch.BodyFields, tuple[batch.Layout, np.ndarray]] = {}
         self._order_checked = True
         self._sorted: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -267,41 +267,54 @@ class World:
         c = self._col[BF.ANGULAR_VELOCITY]
         return self.state()[:, c]
 
-    def _write(self, fields: batch.BodyFields, values: np.ndarray) -> None:
-        """Write ``values`` (rows in order, columns in ``fields``' packing order) to
-        every cell body at once.  pymunk lists dynamic bodies first, then the
-        static body, whose record is written back unchanged."""
-        n = len(self.bodies)
-        if fields not in self._static_rec:  # the static body never moves: read it once
+    def _layout(self, fields: batch.BodyFields) -> tuple[batch.Layout, np.ndarray]:
+        """pymunk's record layout of ``fields`` and the static body's record under it
+        (both read once per field set: the static body never moves)."""
+        got = self._layouts.get(fields)
+        if got is None:
             layout = batch.get_body_layout(fields)
-            got = batch.Buffer()
-            batch.get_space_bodies(self.space, fields, got)
-            rec = np.frombuffer(got.float_buf(), dtype=np.float64).reshape(
+            buf = batch.Buffer()
+            batch.get_space_bodies(self.space, fields, buf)
+            rec = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(
                 -1, layout.float_stride)
-            if len(rec) != n + 1:
-                raise RuntimeError(f"expected {n} cell bodies and the static body, "
-                                   f"pymunk lists {len(rec)}")
-            self._static_rec[fields] = rec[n].copy()
-        rec = np.empty((n + 1, len(self._static_rec[fields])))
-        rec[:n] = values
-        rec[n] = self._static_rec[fields]
+            if len(rec) != len(self.bodies) + 1:
+                raise RuntimeError(f"expected {len(self.bodies)} cell bodies and the static "
+                                   f"body, pymunk lists {len(rec)}")
+            got = self._layouts[fields] = (layout, rec[-1].copy())
+        return got
+
+    def _push(self, fields: batch.BodyFields, rec: np.ndarray) -> None:
+        """Hand pymunk the records of every body (cells in row order, then the
+        static body, as pymunk lists them)."""
         buf = batch.Buffer()
         buf.set_float_buf(rec.ravel())
         batch.set_space_bodies(self.space, fields, buf)
         self._state = None
+
+    def _write(self, fields: batch.BodyFields, values: np.ndarray) -> None:
+        """Write ``values`` (rows in order, columns in ``fields``' packing order) to
+        every cell body at once; the static body's record is written back unchanged."""
+        _, static = self._layout(fields)
+        n = len(self.bodies)
+        rec = np.empty((n + 1, len(static)))
+        rec[:n] = values
+        rec[n] = static
+        self._push(fields, rec)
 
     def _write_columns(self, columns: dict[batch.BodyFields, np.ndarray | float]) -> None:
         """Write several body fields of every cell at once: ``columns`` maps each field
         to its values (rows in order; ``(n, 2)`` for a vector field, ``(n,)`` for a
         scalar one, or one number for every cell)."""
         fields = functools.reduce(operator.or_, columns)
-        layout = batch.get_body_layout(fields)
-        rec = np.empty((len(self.bodies), layout.float_stride))
+        layout, static = self._layout(fields)
+        n = len(self.bodies)
+        rec = np.empty((n + 1, len(static)))
         for field, values in columns.items():
             start, width = layout[field]
-            rec[:, start:start + width] = (np.reshape(values, (-1, width))
-                                           if np.ndim(values) else values)
-        self._write(fields, rec)
+            rec[:n, start:start + width] = (np.reshape(values, (n, width))
+                                            if np.ndim(values) else values)
+        rec[n] = static
+        self._push(fields, rec)
 
     def set_positions(self, xy: np.ndarray) -> None:
         """Write all cell centres at once (rows in order)."""
