@@ -21,7 +21,6 @@ import operator
 import numpy as np
 import pymunk
 import pymunk.batch as batch
-from pymunk._chipmunk import ffi as _ffi
 from pymunk._chipmunk import lib as _lib
 
 from .params import Parameters, rod_area
@@ -364,10 +363,7 @@ class World:
             if zeroed:
                 self._write_columns({BF.VELOCITY: np.where(slow_v, 0.0, v),
                                      BF.ANGULAR_VELOCITY: np.where(slow_w, 0.0, w)})
-        arbiters: list = []
-        handle = _ffi.new_handle(arbiters)
-        _lib.cpSpaceEachCachedArbiter(self.space._space, _lib.ext_cpArbiterIteratorFunc, handle)
-        for arb in arbiters:
+        for arb in self.space._get_arbiters():  # pymunk's walk of the cached arbiters
             contacts = arb.contacts
             for k in range(arb.count):
                 c = contacts[k]
