@@ -132,16 +132,18 @@ def _worst_overlap(sim, iterations: int) -> float:
 
 
 def test_the_default_guard_holds_a_squeezed_row_that_the_count_never_stops():
-    """Why the guard stays on (at 3 cell widths of chain pressure, where it blocks no
-    growth in the reference pipe, the surface, the channel or the traps): a row
+    """Why the guard stays on (at its default of 2 cell widths of chain pressure, where
+    it blocks 0.2 % of the growth the count allows in the reference pipe): a row
     squeezed end to end touches 2 shapes per cell, so the paper's count never stops
-    it.  Measured: 0.49 cell widths of overlap and 36 units grown with the default
-    guard; 1.72 and 352 units without it."""
-    held = squeezed_row(0.9, max_compression=3.0)
+    it.  Measured: 0.26 cell widths of overlap and 24 units grown with the default
+    guard (0.49 and 36 at 3 cell widths); 1.72 and 352 units without it."""
+    default = Parameters().max_compression
+    assert default == 2.0
+    held = squeezed_row(0.9, max_compression=default)
     assert held.params.compression_guard
     assert _worst_overlap(held, 120) < 0.6
     assert int(held.cells.elongation.sum()) < 60
-    free = squeezed_row(0.9, max_compression=3.0, compression_guard=False)
+    free = squeezed_row(0.9, max_compression=default, compression_guard=False)
     assert _worst_overlap(free, 120) > 1.0
     assert int(free.cells.elongation.sum()) > 200
 

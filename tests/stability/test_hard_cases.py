@@ -215,32 +215,35 @@ def test_1000x_stiff_pili_in_a_conjugating_colony():
 
 
 @pytest.mark.parametrize("seed", [0, 4])
-def test_1000x_stiff_pili_overlap_only_while_a_pilus_pulls(seed):
+def test_1000x_stiff_pili_overlap_deep_only_during_or_just_after_a_pilus(seed):
     """Limit: a pilus joins the two centres with rest length 10, one cell width, so it
     pulls two cells that lie end to end or crossed into each other.  At 1000x the
     reference stiffness that pull (10^4 per unit of stretch) overpowers the contact:
     checked at every iteration over 400, the deepest contact reaches 1.49 (seed 0) and
-    1.36 cell widths (seed 4) for 10 and 3 iterations.  With no space damping (the
-    default, as the reference code) a pair the spring has set moving at up to ~150
-    units per time unit keeps that speed when its pilus ends, so the deepest overlaps
-    come just after a pilus, not only during one (with damping 0.3: 0.55 and 0.65,
-    <= 0.13 without a pilus).  The areas stay small (a cell at most 34 % overlapped).
-    Bounds: 1.6 deep at any time, at most 10 iterations above 0.6."""
+    1.36 cell widths (seed 4), both 11 iterations after a pilus ended.  With no space
+    damping (the default, as the reference code) a pair the spring has set moving at up
+    to ~150 units per time unit keeps that speed when its pilus ends, so the deepest
+    overlaps come just after a pilus, not during one (during: 0.73 and 0.68).  More than
+    20 iterations after the last pilus the deepest contact is 0.77 and 0.06 (and 0.09
+    before any pilus).  The areas stay small (a cell at most 34 % overlapped).
+    Bounds: 1.6 deep at any time, at most 10 iterations above 0.6, below 1.0 once no
+    pilus has pulled for 20 iterations."""
     sim = shipped("mixing", seed=seed, spring_stiffness=10_000.0, p_d=0.05,
                   cell_infancy=0.0, c_time=60)
     chk = InvariantChecker(sim, [(5.0, 5.0, 505.0, 505.0)], overlap_bound=1.6)
-    deep, free_worst = 0, 0.0
+    deep, settled_worst, since_pilus = 0, 0.0, 10**9
     for _ in range(400):
         sim.step()
         chk.check()
         _, _, depth = sim.world.contacts()
         overlap = float(depth.max()) / (2 * sim.params.width) if len(depth) else 0.0
         deep += overlap > 0.6
-        if len(sim.spring_cells) == 0:
-            free_worst = max(free_worst, overlap)
+        since_pilus = 0 if len(sim.spring_cells) else since_pilus + 1
+        if since_pilus > 20:
+            settled_worst = max(settled_worst, overlap)
     assert sim.conjugations >= 2
     assert deep <= 10
-    assert free_worst <= 1.6
+    assert settled_worst < 1.0
 
 
 # --- damping and dt -----------------------------------------------------------------
