@@ -22,33 +22,14 @@ tables, is the validation's experiment 6 (``conjugation-env validate``).  Exampl
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import time
 
 import numpy as np
 
-from conjugation_env.runs import Observer, RunSpec, run, sample_iteration
 from conjugation_env.sim import load_scene
 from conjugation_env.sim.params import ParameterError, Parameters
-from conjugation_env.validation.experiments.reference import KINDS, SCENES
-from conjugation_env.validation.reference_stats import Recorder
-
-
-def replicate(kind: str, seed: int, overrides: dict, count: int | None) -> dict:
-    """One replicate's series (``Recorder.result``)."""
-    _, end, interval = KINDS[kind]
-    scene = load_scene(SCENES[kind])
-    if count is not None:
-        scene = dataclasses.replace(scene, populations=tuple(
-            dataclasses.replace(p, count=count) for p in scene.populations))
-    sim = RunSpec(scene, overrides, seed=seed, minutes=end).simulator()
-    rec = Recorder(sim, kind, interval, end)
-    observers = [Observer(rec.sample, minutes=interval)]
-    if kind == "surface":
-        observers.append(Observer(rec.watch, iterations=1))
-    run(sim, observers, until=sample_iteration(sim.params, end))
-    return rec.result(sim)
+from conjugation_env.validation.experiments.reference import KINDS, SCENES, simulate
 
 
 def summarise(kind: str, results: list[dict]) -> dict[str, tuple[float, float]]:
@@ -93,7 +74,9 @@ def main() -> None:
     except ParameterError as e:
         ap.error(str(e))
     t0 = time.process_time()
-    results = [replicate(args.kind, 1000 + k, overrides, args.count) for k in range(args.seeds)]
+    end = KINDS[args.kind][1]
+    results = [simulate(args.kind, 1000 + k, end, overrides=overrides, count=args.count)
+               for k in range(args.seeds)]
     stats = summarise(args.kind, results)
     print(json.dumps({"kind": args.kind, "seeds": args.seeds, "count": args.count,
                       "overrides": overrides, "cpu_s": round(time.process_time() - t0, 1),

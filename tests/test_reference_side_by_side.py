@@ -17,9 +17,9 @@ def _module():
 
 def test_surface_counts_grow_and_a_smaller_start_gives_fewer_cells():
     mod = _module()
-    full = mod.summarise("surface", [mod.replicate("surface", 1000 + k, {}, None)
+    full = mod.summarise("surface", [mod.simulate("surface", 1000 + k, 400)
                                      for k in range(2)])
-    small = mod.summarise("surface", [mod.replicate("surface", 1000 + k, {}, 2)
+    small = mod.summarise("surface", [mod.simulate("surface", 1000 + k, 400, count=2)
                                       for k in range(2)])
     assert 0 < full["N_300"][0] < full["N_400"][0]
     assert small["N_400"][0] < full["N_400"][0]

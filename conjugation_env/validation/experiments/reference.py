@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +54,7 @@ import numpy as np
 
 from ...checks import integer, number
 from ...runs import Observer, RunSpec, run, sample_iteration
+from ...sim import load_scene
 from ..reference_stats import (
     PIPE_SCALARS,
     PIPE_SERIES,
@@ -177,12 +178,19 @@ QUICK = Sizes(pipe_replicates=2, pipe_minutes=600.0, surface_replicates=2,
               surface_minutes=300.0)
 
 
-def simulate(kind: str, seed: int, minutes: float) -> dict[str, Any]:
+def simulate(kind: str, seed: int, minutes: float, *,
+             overrides: Mapping[str, Any] | None = None,
+             count: int | None = None) -> dict[str, Any]:
     """One run of ``kind`` for ``minutes``: the reference statistics at every sample
-    time (see :class:`~..reference_stats.Recorder`)."""
+    time (see :class:`~..reference_stats.Recorder`).  ``overrides`` sets parameters
+    and ``count`` replaces every population's starting count (side-by-side studies of
+    other settings; the validation runs the scenes as shipped)."""
     _, end, interval = KINDS[kind]
-    spec = RunSpec(SCENES[kind], seed=seed, minutes=minutes)
-    sim = spec.simulator()
+    scene = load_scene(SCENES[kind])
+    if count is not None:
+        scene = replace(scene, populations=tuple(replace(p, count=count)
+                                                 for p in scene.populations))
+    sim = RunSpec(scene, dict(overrides or {}), seed=seed, minutes=minutes).simulator()
     rec = Recorder(sim, kind, interval, end)
     observers = [Observer(rec.sample, minutes=interval)]
     if kind == "surface":
