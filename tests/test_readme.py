@@ -2,27 +2,19 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 from conjugation_env.validation.report import read_summary, readme_table
+from tests.scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _update_module():
-    spec = importlib.util.spec_from_file_location("update_readme", ROOT / "docs" /
-                                                  "update_readme.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_validation_table_is_the_one_of_docs_validation():
-    mod = _update_module()
+    mod = load_script("docs/update_readme.py")
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     table = readme_table(read_summary(ROOT / "docs" / "validation" / "summary.csv"))
-    assert f"{mod.START}\n{table}{mod.END}" in readme, (
+    assert mod.with_table(readme, table) == readme, (
         "README's validation table differs from docs/validation/summary.csv: run "
         "python docs/update_readme.py")
 

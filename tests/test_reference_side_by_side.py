@@ -1,22 +1,16 @@
 """benchmarks/reference_side_by_side.py: the starting count and overrides reach the runs."""
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
+
+from tests.scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "benchmarks" / "reference_side_by_side.py"
 
 
-def _module():
-    spec = importlib.util.spec_from_file_location("reference_side_by_side", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_surface_counts_grow_and_a_smaller_start_gives_fewer_cells():
-    mod = _module()
+    mod = load_script("benchmarks/reference_side_by_side.py")
     full = mod.summarise("surface", [mod.simulate("surface", 1000 + k, 400)
                                      for k in range(2)])
     small = mod.summarise("surface", [mod.simulate("surface", 1000 + k, 400, count=2)

@@ -4,26 +4,16 @@ reference rows have zero error, and the files it writes are readable."""
 from __future__ import annotations
 
 import csv
-import importlib.util
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def _load():
-    spec = importlib.util.spec_from_file_location("accuracy_bench",
-                                                  ROOT / "benchmarks" / "accuracy.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from tests.scripts import load_script
 
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("accuracy")
-    mod = _load()
+    mod = load_script("benchmarks/accuracy.py")
     rows = mod.main(["--quick", "--blocks", "physics", "program", "--out", str(out)])
     return mod, rows, out
 
@@ -59,7 +49,7 @@ def test_reference_rows_have_zero_error(quick):
 def test_traps_and_dense_blocks(tmp_path):
     """The flow scene and the dense colony: a reference row with zero error per block,
     the other rows timed against it, the dense block's cost per iteration given."""
-    mod = _load()
+    mod = load_script("benchmarks/accuracy.py")
     rows = mod.main(["--quick", "--blocks", "traps", "dense", "--out", str(tmp_path)])
     for block in ("traps", "dense"):
         mine = [r for r in rows if r["block"] == block]
