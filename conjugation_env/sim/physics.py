@@ -185,8 +185,9 @@ class Physics:
             d = p.damping ** h
             e = d * math.exp(-p.flow_drag * h)
             length = p.length + sim.cells.elongation
-            mass = world.rod_mass(length)[:, None]
-            moment = world.rod_moment(length)
+            mass = world.rod_mass(length)
+            moment = world.rod_moment(length, mass)
+            mass = mass[:, None]
             if self._shielded is not None:
                 mass[self._shielded] = 0.0
                 moment[self._shielded] = 0.0

@@ -89,15 +89,22 @@ def place_populations(scene: Scene, params: Parameters, rng: np.random.Generator
     return poses
 
 
+def _elongation(pop: Population, count: int, p: Parameters, rng: np.random.Generator
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Each starting cell's elongation (lattice units beyond ``length``: uniform in
+    0..ceil(length)-1 with ``elongation = "random"``, else 0) and how much of it lies
+    at the first pole (uniform in 0..total)."""
+    total = (rng.integers(0, math.ceil(p.length), size=count) if pop.elongation == "random"
+             else np.zeros(count, dtype=np.int64))
+    return total, rng.integers(0, total + 1)
+
+
 def _reference(index: int, pop: Population, count: int, strain: int, p: Parameters,
                rng: np.random.Generator, width: float, height: float) -> list[Pose]:
     """The reference code's placement (see the module docstring); ``width, height``:
     the domain (lattice units)."""
     x0, y0, x1, y1 = pop.region
-    cycle = math.ceil(p.length)
-    total = (rng.integers(0, cycle, size=count) if pop.elongation == "random"
-             else np.zeros(count, dtype=np.int64))
-    split = rng.integers(0, total + 1)
+    total, split = _elongation(pop, count, p, rng)
     out = []
     for j in range(count):
         half = 0.5 * (p.length + total[j])
@@ -119,12 +126,7 @@ def _reference(index: int, pop: Population, count: int, strain: int, p: Paramete
 def _place(index: int, pop: Population, count: int, strain: int, p: Parameters,
            rng: np.random.Generator, placed: list[tuple[float, float, float]]) -> list[Pose]:
     x0, y0, x1, y1 = pop.region
-    cycle = math.ceil(p.length)
-    if pop.elongation == "random":
-        total = rng.integers(0, cycle, size=count)
-    else:
-        total = np.zeros(count, dtype=np.int64)
-    split = rng.integers(0, total + 1)
+    total, split = _elongation(pop, count, p, rng)
     poles = [(int(split[j]), int(total[j] - split[j])) for j in range(count)]
     if pop.placement in ("lattice", "even"):
         centres, angle = _lattice(index, pop, total, p, even=pop.placement == "even")

@@ -15,7 +15,6 @@ differs).
 from __future__ import annotations
 
 import functools
-import math
 import operator
 
 import numpy as np
@@ -323,21 +322,20 @@ class World:
         """Write all cell velocities at once (rows in order)."""
         self._write(BF.VELOCITY, v)
 
-    def set_forces(self, f: np.ndarray) -> None:
-        """Set the force on every cell for the next step (pymunk clears it after)."""
-        self._write(BF.FORCE, f)
-
     def set_forces_and_torques(self, f: np.ndarray, torque: np.ndarray) -> None:
         """Set the force ``(n, 2)`` and the torque ``(n,)`` on every cell for the next
         step (pymunk clears both after it)."""
         self._write_columns({BF.FORCE: f, BF.TORQUE: torque})
 
-    def rod_moment(self, total_length: np.ndarray) -> np.ndarray:
+    def rod_moment(self, total_length: np.ndarray, mass: np.ndarray | None = None
+                   ) -> np.ndarray:
         """Moment of inertia of rods of tip-to-tip ``total_length`` about their centres
-        (pymunk's, for the capsule's mass, times ``rotational_inertia``)."""
+        (pymunk's, for the capsule's mass, times ``rotational_inertia``); ``mass``: the
+        rods' :meth:`rod_mass` when the caller has it already."""
         length = np.asarray(total_length, dtype=float)
         w = self.params.width
-        return self._inertia * self.rod_mass(length) * (length * length + 4 * w * w) / 12.0
+        m = self.rod_mass(length) if mass is None else mass
+        return self._inertia * m * (length * length + 4 * w * w) / 12.0
 
     def set_poses(self, xy: np.ndarray, angle: np.ndarray) -> None:
         """Write all cell centres and angles at once, and stop every cell."""
@@ -473,11 +471,3 @@ class _OrderMismatchError(RuntimeError):
         super().__init__("pymunk body order differs from the row order")
         self.ids = ids.copy()
 
-
-def unit_axis(angle: np.ndarray | float) -> np.ndarray:
-    """Unit vectors along rod axes for ``angle`` (radians)."""
-    a = np.asarray(angle, dtype=float)
-    return np.stack([np.cos(a), np.sin(a)], axis=-1)
-
-
-DEG = math.pi / 180.0
