@@ -76,6 +76,7 @@ from ..sim.metrics import Positions, matched_centres, tracked_positions
 from ..sim.params import rod_area
 from ..sim.simulator import Simulator
 from .capsules import capsule_box_areas, capsule_pair_areas, segment_distances
+from .stats import nan_mean
 
 __all__ = ["PIPE_SERIES", "SURFACE_SERIES", "PIPE_SCALARS", "SURFACE_SCALARS", "REGION",
            "Recorder", "cell_axes", "overlap_shares", "box_density", "wall_reach",
@@ -461,6 +462,5 @@ class Recorder:
             v = np.concatenate([g[1] for g in got]) if got else np.zeros(0)
             out[f"vel_b_pooled_{lo}_900"] = _fit(xm, v)[1]
         late = (t > 600 + 1e-9) & (t <= 900 + 1e-9)
-        out["vel_b_20_mean_600_900"] = (float(np.nanmean(s["vel_b_20"][late]))
-                                        if np.isfinite(s["vel_b_20"][late]).any() else math.nan)
+        out["vel_b_20_mean_600_900"] = nan_mean(s["vel_b_20"][late])
         return out

@@ -20,7 +20,9 @@ from scipy import stats
 
 __all__ = ["ALPHA", "first_transconjugant_time", "median_censored", "cell_pairs",
            "contact_enrichment", "pooled_enrichment", "interstrain_share", "welch_greater",
-           "mann_whitney_greater", "mean_greater_than_zero", "significant"]
+           "mann_whitney_greater", "mean_greater_than_zero", "significant",
+           "paired_greater", "share_above", "ols_slope", "mean_crossings", "nan_mean",
+           "fisher_greater"]
 
 #: Significance level of every one-sided test.
 ALPHA = 0.05
@@ -156,9 +158,6 @@ def significant(p: float) -> bool:
 # paired controls, shares over replicates, slopes and oscillations
 # (the conjugation, channel and oscillator experiments)
 # --------------------------------------------------------------------------
-__all__ += ["paired_greater", "share_above", "ols_slope", "mean_crossings"]
-
-
 def paired_greater(a: Sequence[float], b: Sequence[float]) -> dict[str, float]:
     """One-sided Wilcoxon signed-rank test for ``a > b`` on paired values (the
     same seed in two conditions).  Pairs with a NaN are dropped, and so are
@@ -202,6 +201,13 @@ def share_above(hits: Sequence[float], trials: Sequence[float], threshold: float
             "p": (1 + int(np.count_nonzero(boot <= threshold))) / (1 + n_boot),
             "hits": float(hits.sum()), "trials": float(trials.sum()),
             "replicates": float(len(trials))}
+
+
+def nan_mean(values: Any) -> float:
+    """Mean of ``values`` ignoring NaN; NaN (without numpy's warning) when no value is
+    finite."""
+    v = np.asarray(values, dtype=float)
+    return float(np.nanmean(v)) if np.isfinite(v).any() else math.nan
 
 
 def ols_slope(x: Sequence[float], y: Sequence[float]) -> float:

@@ -79,7 +79,7 @@ from ...sim.params import rod_area
 from ...sim.simulator import Simulator
 from ..registry import Evaluation, Experiment, Task, register, run_seconds, seeds, select
 from ..report import band, mean_sd, pyplot, row, save_figure
-from ..stats import ols_slope, paired_greater, significant, welch_greater
+from ..stats import nan_mean, ols_slope, paired_greater, significant, welch_greater
 
 __all__ = ["Sizes", "FULL", "QUICK", "PLACEMENTS", "simulate", "tasks", "evaluate",
            "describe"]
@@ -219,8 +219,7 @@ def simulate(placement: str, seed: int, minutes: float, interval: float) -> dict
     sums = np.bincount(bins, weights=v, minlength=n_bins)[:n_bins]
     profile = np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
     return {"seed": seed, "placement": placement, "b": ols_slope(x, v),
-            "mu": float(np.nanmean(disp.growth)) if np.isfinite(disp.growth).any()
-            else math.nan, "n_displacements": len(x), "profile": profile,
+            "mu": nan_mean(disp.growth), "n_displacements": len(x), "profile": profile,
             **{k: np.asarray(val) for k, val in out.items()}}
 
 
@@ -240,30 +239,26 @@ def _window(t: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return (t >= lo - 1e-9) & (t <= hi + 1e-9)
 
 
-def _mean(y: np.ndarray) -> float:
-    return float(np.nanmean(y)) if np.isfinite(y).any() else math.nan
-
-
 def _replicate_measures(r: dict[str, Any], minutes: float) -> dict[str, float]:
     """Early and plateau density, the time the channel is full, the production
     rate mu and the velocity slope b over the plateau, ordering at t = 0 and late."""
     t, dens = r["minutes"], r["density"]
     p0 = (1 - PLATEAU) * minutes
     plat = _window(t, p0, minutes)
-    plateau = _mean(dens[plat])
+    plateau = nan_mean(dens[plat])
     full = np.flatnonzero(dens >= FULL_SHARE * plateau)
     k0, k1 = (np.flatnonzero(plat)[[0, -1]] if plat.any() else (0, 0))
     made = r["total"] + r["washed_out"]  # cells produced since t = 0, plus the initial
     span, n_mean = t[k1] - t[k0], float(np.mean(r["total"][plat])) if plat.any() else 0.0
     prod = (made[k1] - made[k0]) / (n_mean * span) if span > 0 and n_mean > 0 else math.nan
-    return {"dens_early": _mean(dens[_window(t, 0, EARLY * minutes)]),
+    return {"dens_early": nan_mean(dens[_window(t, 0, EARLY * minutes)]),
             "plateau": plateau, "t_full": float(t[full[0]]) if len(full) else math.nan,
             "full_early": float(len(full) > 0 and t[full[0]] < p0),
             "mu": float(r["mu"]), "b": float(r["b"]), "ord0": float(r["order_cos"][0]),
             "prod": float(prod), "n_start": float(r["total"][k0]), "n_end": float(r["total"][k1]),
             "washed": float(r["washed_out"][k1] - r["washed_out"][k0]),
-            "ord_late": _mean(r["order_cos"][_window(t, (1 - LATE) * minutes, minutes)]),
-            "nem_late": _mean(r["order_nematic"][_window(t, (1 - LATE) * minutes, minutes)])}
+            "ord_late": nan_mean(r["order_cos"][_window(t, (1 - LATE) * minutes, minutes)]),
+            "nem_late": nan_mean(r["order_nematic"][_window(t, (1 - LATE) * minutes, minutes)])}
 
 
 def _per_placement(runs: dict[str, list[dict[str, Any]]], minutes: float
@@ -280,7 +275,7 @@ def _per_placement(runs: dict[str, list[dict[str, Any]]], minutes: float
         n = min(len(r["density"]) for r in reps)
         mean_dens = np.mean([r["density"][:n] for r in reps], axis=0)
         plat = _window(t[:n], (1 - PLATEAU) * minutes, minutes)
-        level = _mean(mean_dens[plat])
+        level = nan_mean(mean_dens[plat])
         span = PLATEAU * minutes
         d["drift"] = np.array(abs(ols_slope(t[:n][plat], mean_dens[plat])) * span / level
                               if level > 0 else math.nan)
@@ -331,7 +326,7 @@ def _rows(per: dict[str, dict[str, np.ndarray]], rep: str) -> list[dict[str, Any
                                                                      "plateau", "ord0",
                                                                      "ord_late")}
     p_d = welch_greater(pooled["plateau"], pooled["dens_early"])
-    ratio = {pl: _mean(per[pl]["b"]) / _mean(per[pl]["mu"]) for pl in per}
+    ratio = {pl: nan_mean(per[pl]["b"]) / nan_mean(per[pl]["mu"]) for pl in per}
     test_o = paired_greater(pooled["ord_late"], pooled["ord0"])
     ok_a = bool(per) and significant(p_d) and all(
         np.all(d["plateau"] > d["dens_early"]) and np.all(d["full_early"] == 1)
@@ -343,8 +338,8 @@ def _rows(per: dict[str, dict[str, np.ndarray]], rep: str) -> list[dict[str, Any
     return [
         row("2a", EXPERIMENT_TEXT, "Density graphs (Figures 2D and 2E) show the increasing "
             "curve as the channel becomes more populated", "; ".join(
-                f"{pl} {_mean(d['dens_early']):.2f} -> {_mean(d['plateau']):.2f}, full at "
-                f"{_mean(d['t_full']):.0f} min, drift {float(d['drift']):.1%}"
+                f"{pl} {nan_mean(d['dens_early']):.2f} -> {nan_mean(d['plateau']):.2f}, full at "
+                f"{nan_mean(d['t_full']):.0f} min, drift {float(d['drift']):.1%}"
                 for pl, d in per.items()),
             "each placement: plateau (last 25 %) > first 10 % in every replicate (pooled "
             "Welch p < 0.05); full (80 % of the plateau) before the plateau in every "
@@ -353,7 +348,7 @@ def _rows(per: dict[str, dict[str, np.ndarray]], rep: str) -> list[dict[str, Any
         row("2b", EXPERIMENT_TEXT, "Velocity gradients (Figures 2F and 2G) depict the "
             "differential velocity across the longitudinal axis of the channel with respect "
             "to the centre", "; ".join(
-                f"{pl} b {_mean(d['b']):.4f}/min vs mu {_mean(d['mu']):.4f}/min "
+                f"{pl} b {nan_mean(d['b']):.4f}/min vs mu {nan_mean(d['mu']):.4f}/min "
                 f"(ratio {ratio[pl]:.2f})" for pl, d in per.items()),
             "each placement: slope b of v_x = a + b (x - 300) over the plateau / production "
             "rate mu (same window) in [0.7, 1.3] (mass balance, ±30 %)", ok_b,
@@ -361,7 +356,7 @@ def _rows(per: dict[str, dict[str, np.ndarray]], rep: str) -> list[dict[str, Any
             source=SOURCE.format("F/G") + "; magnitude: ours (mass balance)"),
         row("2c", EXPERIMENT_TEXT, "As time increases, we see that the cells tend to align "
             "themselves.", "; ".join(
-                f"{pl} {_mean(d['ord0']):.3f} -> {_mean(d['ord_late']):.3f} (rises in "
+                f"{pl} {nan_mean(d['ord0']):.3f} -> {nan_mean(d['ord_late']):.3f} (rises in "
                 f"{int(np.sum(d['ord_late'] > d['ord0']))}/{len(d['ord0'])})"
                 for pl, d in per.items()) + "; reference pipe 0.54-0.74 -> 0.79-0.92",
             "mean |cos| to the axis over the last 20 % > at t = 0 (random angles) in every "
@@ -379,8 +374,8 @@ def evaluate(sizes: Sizes, results: Mapping[tuple[Any, ...], Any], out: Path) ->
         f"{pl}: density {mean_sd(d['dens_early'], 2)} -> {mean_sd(d['plateau'], 2)}, full at "
         f"{mean_sd(d['t_full'], 0)} min; b {mean_sd(d['b'], 4)}/min, mu "
         f"{mean_sd(d['mu'], 4)}/min (the whole colony's production "
-        f"{mean_sd(d['prod'], 4)} cells per cell per min; N {_mean(d['n_start']):.0f} -> "
-        f"{_mean(d['n_end']):.0f} over the plateau, {_mean(d['washed']):.0f} washed out); "
+        f"{mean_sd(d['prod'], 4)} cells per cell per min; N {nan_mean(d['n_start']):.0f} -> "
+        f"{nan_mean(d['n_end']):.0f} over the plateau, {nan_mean(d['washed']):.0f} washed out); "
         f"ordering {mean_sd(d['ord0'], 3)} -> "
         f"{mean_sd(d['ord_late'], 3)}, nematic order late {mean_sd(d['nem_late'], 3)}"
         for pl, d in per.items()) + "."

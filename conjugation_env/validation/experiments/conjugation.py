@@ -79,6 +79,7 @@ from ..report import format_p, format_times, mean_sd, pyplot, row, save_figure
 from ..stats import (
     contact_enrichment,
     median_censored,
+    nan_mean,
     paired_greater,
     pooled_enrichment,
     share_above,
@@ -247,8 +248,7 @@ def _measure(arms: dict[str, list[dict[str, Any]]], seed: int) -> dict[str, Any]
     m["near"] = {a: share_above(col(a, "next_to_t"), col(a, "later"), NEIGHBOURHOOD_SHARE,
                                 np.random.default_rng([seed, 1])) for a in per}
     m["by_t"] = {a: col(a, "by_t").sum() / max(col(a, "events").sum(), 1) for a in per}
-    m["dist"] = {a: float(np.nanmean(col(a, "distance"))) if np.isfinite(
-        col(a, "distance")).any() else math.nan for a in per}
+    m["dist"] = {a: nan_mean(col(a, "distance")) for a in per}
     m["test_by_t"] = paired_greater(col("paper", "share_by_t"), col("equal", "share_by_t"))
     m["test_dist"] = paired_greater(col("paper", "distance"), col("equal", "distance"))
     m["enrich"] = {a: pooled_enrichment([r["enrich_all"] for r in reps])

@@ -87,6 +87,7 @@ from ..stats import (
     fisher_greater,
     interstrain_share,
     mean_greater_than_zero,
+    nan_mean,
     significant,
     welch_greater,
 )
@@ -259,7 +260,7 @@ def simulate(scene_name: str, seed: int, minutes: float, interval: float) -> dic
 
     run(sim, [Observer(sample, minutes=interval, at_start=False)], until=spec.end_iteration(sim))
     out = {"seed": seed, "scene": scene_name, "strains": list(sim.scene.strains),
-           "ever": ever, "counts": sim.counts(),
+           "counts": sim.counts(),
            **{k: np.asarray(v) for k, v in series.items() if v}}
     if traps:
         out.update(trap_start=start, trap_end=_trap_strain_counts(sim))
@@ -288,8 +289,7 @@ def _flow_mean(r: dict[str, Any], key: str) -> float:
     """Time mean of series ``key`` over a pipe replicate's flow phase (from its first
     washed-out cell on); NaN without one."""
     phase = np.asarray(r["washed"]) > 0
-    v = np.asarray(r[key], dtype=float)[phase]
-    return float(np.nanmean(v)) if np.isfinite(v).any() else math.nan
+    return nan_mean(np.asarray(r[key], dtype=float)[phase])
 
 
 def _losses(reps: list[dict[str, Any]], scene: str) -> tuple[list[str], list[str]]:
@@ -306,11 +306,6 @@ def _losses(reps: list[dict[str, Any]], scene: str) -> tuple[list[str], list[str
     return lost, lines
 
 
-def _time_mean(v: Any) -> float:
-    v = np.asarray(v, dtype=float)
-    return float(np.nanmean(v)) if np.isfinite(v).any() else math.nan
-
-
 def _measure(runs: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
     """Per pipe: flow-phase means, start of the flow phase, all-three contact; per
     trap condition: within-trap share, turning, lost strains."""
@@ -323,15 +318,15 @@ def _measure(runs: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
         m["flow_ic"][name] = np.array([_flow_mean(r, "interstrain") for r in reps])
         m["flow_tr"][name] = np.array([_flow_mean(r, "transverse") for r in reps])
         m["flow_out"][name] = np.array([_flow_mean(r, "outward") for r in reps])
-        m["run_ic"][name] = np.array([_time_mean(r["interstrain"]) for r in reps])
+        m["run_ic"][name] = np.array([nan_mean(r["interstrain"]) for r in reps])
         m["t_flow"][name] = [float(np.asarray(r["minutes"])[np.asarray(r["washed"]) > 0][0])
                              if (np.asarray(r["washed"]) > 0).any() else math.nan
                              for r in reps]
         m["all3"][name] = [bool(np.any(np.asarray(r["all_touch"]) > 0)) for r in reps]
     for name in trap_scenes():
         reps = runs[name]
-        m["trap_ic"][name] = np.array([_time_mean(r["in_trap"]) for r in reps])
-        m["turning"][name] = np.array([_time_mean(r["turning"]) for r in reps])
+        m["trap_ic"][name] = np.array([nan_mean(r["in_trap"]) for r in reps])
+        m["turning"][name] = np.array([nan_mean(r["turning"]) for r in reps])
         m["losses"][name], lines = _losses(reps, name)
         m["cases"][name] = len(TRAPS) * len(reps)
         m["count_lines"] += lines
