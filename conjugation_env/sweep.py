@@ -223,9 +223,11 @@ def _write_spec_json(spec: SweepSpec, out: Path) -> None:
 
 
 def _table(spec: SweepSpec, done: Mapping[str, Mapping[str, Any]], out: Path, fmt: str
-           ) -> list[Path]:
-    """Write the table of every run of ``spec`` from the journal records ``done``."""
-    return _write_tables(spec, [_row(r, done.get(r.key)) for r in spec.runs], out, fmt)
+           ) -> tuple[list[dict[str, Any]], list[Path]]:
+    """Write the table of every run of ``spec`` from the journal records ``done``;
+    return its rows and the paths written."""
+    rows = [_row(r, done.get(r.key)) for r in spec.runs]
+    return rows, _write_tables(spec, rows, out, fmt)
 
 
 def _record(run: Run, oc: Outcome) -> dict[str, Any]:
@@ -240,10 +242,11 @@ def _record(run: Run, oc: Outcome) -> dict[str, Any]:
 
 def _run_missing(spec: SweepSpec, todo: Sequence[Run], done: dict[str, dict[str, Any]],
                  out: Path, fmt: str, *, backend: str, workers: int | None,
-                 address: str | None, progress: bool, table_every: float) -> list[Path]:
+                 address: str | None, progress: bool, table_every: float
+                 ) -> tuple[list[dict[str, Any]], list[Path]]:
     """Run ``todo``, journal each run as it finishes (and add it to ``done``), rewrite
     the table every ``table_every`` seconds and at the end (also when interrupted);
-    return the tables' paths."""
+    return the final table's rows and paths."""
     from tqdm import tqdm
 
     tasks = [{"run_spec": spec.run_spec(r)} for r in todo]
@@ -272,8 +275,8 @@ def _run_missing(spec: SweepSpec, todo: Sequence[Run], done: dict[str, dict[str,
     finally:
         journal.close()
         bar.close()
-        tables = _table(spec, done, out, fmt)
-    return tables
+        rows, tables = _table(spec, done, out, fmt)
+    return rows, tables
 
 
 def run_sweep(spec: SweepSpec | str | Path, out: str | Path | None = None, *,
@@ -308,9 +311,9 @@ def run_sweep(spec: SweepSpec | str | Path, out: str | Path | None = None, *,
              + (f"; {stale} other records in {journal_path} left out of the table"
                 if stale else ""))
     t0 = time.perf_counter()
-    tables = _run_missing(spec, todo, done, out, fmt, backend=backend, workers=workers,
-                          address=address, progress=progress, table_every=table_every)
-    rows = [_row(r, done.get(r.key)) for r in spec.runs]
+    rows, tables = _run_missing(spec, todo, done, out, fmt, backend=backend,
+                                workers=workers, address=address, progress=progress,
+                                table_every=table_every)
     failed = [r for r in rows if r["status"] == "failed"]
     wall = time.perf_counter() - t0
     if echo is not None:
