@@ -1,0 +1,55 @@
+"""training/curves.py: learning curves over seeds from the runs' TensorBoard logs."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("tensorboard")
+pytest.importorskip("torch")
+
+from torch.utils.tensorboard import SummaryWriter  # noqa: E402
+
+from training import curves  # noqa: E402
+
+
+def _fake_run(root, seed: int, slope: float) -> None:
+    run = root / f"ppo_seed{seed}"
+    (run / "tb").mkdir(parents=True)
+    (run / "config.json").write_text(json.dumps({"env_id": "conjugation_env/Mixing-v0"}))
+    w = SummaryWriter(str(run / "tb" / "ppo_1"))
+    for step in range(500, 4001, 500):
+        w.add_scalar("rollout/ep_rew_mean", 0.3 + slope * step, step)
+        if step % 1000 == 0:
+            w.add_scalar("eval/mean_reward", 0.25 + slope * step, step)
+    w.close()
+
+
+def test_curves_of_two_seeds_give_a_band_a_budget_and_a_picture(tmp_path):
+    _fake_run(tmp_path, 0, 1e-5)
+    _fake_run(tmp_path, 10, 3e-5)
+    got = curves.read_runs(tmp_path)
+    assert sorted((c.seed, c.tag) for c in got) == [
+        (0, "eval/mean_reward"), (0, "rollout/ep_rew_mean"),
+        (10, "eval/mean_reward"), (10, "rollout/ep_rew_mean")]
+    train = [c for c in got if c.tag == "rollout/ep_rew_mean"]
+    assert all(np.array_equal(c.steps, np.arange(500, 4001, 500)) for c in train)
+    grid, mean, lo, hi = curves._band(train, "steps")
+    assert grid[0] == 500 and grid[-1] == 4000
+    assert lo[-1] == pytest.approx(0.3 + 4000e-5, abs=1e-6)
+    assert hi[-1] == pytest.approx(0.3 + 4000 * 3e-5, abs=1e-6)
+    assert mean[-1] == pytest.approx((lo[-1] + hi[-1]) / 2, abs=1e-6)
+    out = curves.main([str(tmp_path), "--out", str(tmp_path / "c" / "mixing.png")])
+    assert out.stat().st_size > 10_000
+    rows = json.loads((tmp_path / "c" / "mixing.json").read_text())
+    assert [(r["algo"], r["seed"], r["env_steps"]) for r in rows] == [("ppo", 0, 4000),
+                                                                    ("ppo", 10, 4000)]
+    assert rows[1]["last eval/mean_reward"] == pytest.approx(0.25 + 0.12, abs=1e-4)
+
+
+def test_a_folder_without_runs_is_refused_by_name(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        curves.main([str(tmp_path), "--out", str(tmp_path / "x.png")])
+    assert e.value.code == 2
+    assert "no <algo>_seed<S> run folders" in capsys.readouterr().err

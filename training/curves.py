@@ -1,0 +1,175 @@
+"""Learning curves over training seeds: mean and band against env steps and wall time.
+
+Reads the TensorBoard logs that :func:`training.train.train` writes
+(``RUN/tb/<algo>_1``) for every run directory ``<algo>_seed<S>`` under one
+env's folder, and plots, per algorithm, the mean over seeds with a band from the
+lowest to the highest seed of
+
+* ``rollout/ep_rew_mean``: the return of the training episodes (the stochastic
+  policy as it explores; SB3's mean over the last 100 episodes), and
+* ``eval/mean_reward``: the return of the EvalCallback's deterministic episodes
+  (env seed ``seed + 5000``; the policy as ``evaluate`` runs it),
+
+against total env steps and against wall time (seconds since the run's first
+logged value).  The return of every conjugation_env env is the change of Y over
+the episode, so a curve is final Y minus starting Y.  Writes the PNG and a JSON of
+the budget (steps, wall seconds and final values per run) atomically::
+
+    python -m training.curves runs/training/conjugation_env_Mixing-v0 \\
+        --out docs/training/curves/mixing.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Curve", "read_run", "read_runs", "plot_curves", "main", "TAGS"]
+
+#: The plotted TensorBoard scalars and their panel titles.
+TAGS = {"rollout/ep_rew_mean": "training episodes (stochastic policy)",
+        "eval/mean_reward": "evaluation episodes (deterministic policy)"}
+_RUN = re.compile(r"^(?P<algo>[a-z0-9]+)_seed(?P<seed>\d+)$")
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One scalar of one run: ``steps`` (env steps), ``wall`` (s since the run's first
+    logged value), ``value`` (the return)."""
+
+    algo: str
+    seed: int
+    tag: str
+    steps: np.ndarray
+    wall: np.ndarray
+    value: np.ndarray
+
+
+def read_run(run_dir: Path) -> list[Curve]:
+    """The :data:`TAGS` curves of the run in ``run_dir`` (``<algo>_seed<S>``); its
+    TensorBoard event files are read in order and a restarted log continues it."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    m = _RUN.match(run_dir.name)
+    if m is None:
+        raise ValueError(f"{run_dir}: expected a run folder named <algo>_seed<S>")
+    events: dict[str, list[tuple[int, float, float]]] = {t: [] for t in TAGS}
+    logs = sorted((run_dir / "tb").glob("*/events.out.tfevents.*"))
+    if not logs:
+        raise ValueError(f"{run_dir}: no TensorBoard events under {run_dir / 'tb'} "
+                         "(train with tensorboard installed)")
+    for log in logs:
+        acc = EventAccumulator(str(log), size_guidance={"scalars": 0})
+        acc.Reload()
+        for tag in TAGS:
+            if tag in acc.Tags()["scalars"]:
+                events[tag] += [(e.step, e.wall_time, e.value) for e in acc.Scalars(tag)]
+    start = min((w for ev in events.values() for _, w, _ in ev), default=0.0)
+    out = []
+    for tag, ev in events.items():
+        if ev:
+            steps, wall, value = (np.array(c, dtype=float) for c in zip(*sorted(ev), strict=True))
+            out.append(Curve(m["algo"], int(m["seed"]), tag, steps, wall - start, value))
+    return out
+
+
+def read_runs(env_dir: Path) -> list[Curve]:
+    """Every run's curves under one env's folder (``OUT/<env>/``)."""
+    runs = sorted(p for p in Path(env_dir).iterdir() if p.is_dir() and _RUN.match(p.name))
+    if not runs:
+        raise ValueError(f"{env_dir}: no <algo>_seed<S> run folders")
+    return [c for r in runs for c in read_run(r)]
+
+
+def _band(curves: list[Curve], x: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Mean, lowest and highest over the runs on a common grid of ``x`` ("steps" or
+    "wall"), up to where the shortest run ends (linear interpolation)."""
+    end = min(getattr(c, x)[-1] for c in curves)
+    start = max(getattr(c, x)[0] for c in curves)
+    grid = np.linspace(start, end, 60) if end > start else np.array([end])
+    ys = np.array([np.interp(grid, getattr(c, x), c.value) for c in curves])
+    return grid, ys.mean(axis=0), ys.min(axis=0), ys.max(axis=0)
+
+
+def plot_curves(curves: list[Curve], path: Path, title: str) -> Path:
+    """Two rows (:data:`TAGS`) by two columns (env steps, wall time); one line and
+    band per algorithm; the PNG written atomically."""
+    from conjugation_env.validation.report import pyplot, save_figure
+
+    plt = pyplot()
+    fig, axes = plt.subplots(len(TAGS), 2, figsize=(10, 7), squeeze=False)
+    algos = sorted({c.algo for c in curves})
+    for row, (tag, name) in enumerate(TAGS.items()):
+        for col, (x, xlabel) in enumerate((("steps", "env steps"),
+                                           ("wall", "wall time (s)"))):
+            ax = axes[row][col]
+            for k, algo in enumerate(algos):
+                mine = [c for c in curves if c.algo == algo and c.tag == tag]
+                if not mine:
+                    continue
+                grid, mean, lo, hi = _band(mine, x)
+                colour = f"C{k}"
+                ax.plot(grid, mean, color=colour, marker="." if len(grid) < 2 else None,
+                        label=f"{algo.upper()} mean of {len(mine)} seeds")
+                ax.fill_between(grid, lo, hi, color=colour, alpha=0.25, linewidth=0,
+                                label=f"{algo.upper()} lowest to highest seed")
+            ax.set_xlabel(xlabel)
+            ax.set_ylabel("return (change of Y)")
+            ax.set_title(name, fontsize=9)
+            ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8, loc="lower right")
+    fig.suptitle(title)
+    fig.tight_layout()
+    save_figure(fig, path)
+    return path
+
+
+def budget(curves: list[Curve]) -> list[dict[str, float | int | str]]:
+    """Per run: env steps, wall seconds, and the last value of each curve."""
+    rows = []
+    for algo, seed in sorted({(c.algo, c.seed) for c in curves}):
+        mine = {c.tag: c for c in curves if c.algo == algo and c.seed == seed}
+        row: dict[str, float | int | str] = {
+            "algo": algo, "seed": seed,
+            "env_steps": int(max(c.steps[-1] for c in mine.values())),
+            "wall_s": round(float(max(c.wall[-1] for c in mine.values())), 1)}
+        row.update({f"last {tag}": round(float(c.value[-1]), 4) for tag, c in mine.items()})
+        rows.append(row)
+    return rows
+
+
+def _env_id(env_dir: Path) -> str:
+    """The env id its runs' ``config.json`` names (the folder name without one)."""
+    for config in sorted(Path(env_dir).glob("*_seed*/config.json")):
+        env_id = json.loads(config.read_text(encoding="utf-8")).get("env_id")
+        if env_id:
+            return str(env_id)
+    return Path(env_dir).name
+
+
+def main(argv: list[str] | None = None) -> Path:
+    from conjugation_env.sim.io import atomic_write_text
+
+    p = argparse.ArgumentParser(prog="python -m training.curves",
+                                description=__doc__.split("\n")[0])
+    p.add_argument("env_dir", type=Path, help="OUT/<env> folder of training.train runs")
+    p.add_argument("--out", type=Path, required=True, help="PNG path (a .json beside it)")
+    p.add_argument("--title", default=None)
+    a = p.parse_args(argv)
+    try:
+        curves = read_runs(a.env_dir)
+    except (ValueError, OSError) as e:
+        p.error(str(e))
+    plot_curves(curves, a.out, a.title or _env_id(a.env_dir))
+    atomic_write_text(a.out.with_suffix(".json"), json.dumps(budget(curves), indent=2) + "\n")
+    print(f"{a.out} and {a.out.with_suffix('.json')} written ({len(curves)} curves)")
+    return a.out
+
+
+if __name__ == "__main__":
+    main()
