@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from conjugation_env.sim import (
@@ -22,13 +22,15 @@ from conjugation_env.sim import (
 from ..sim.helpers import scene_mapping
 from .invariants import InvariantChecker
 
-FEW = settings(max_examples=20, deadline=None,
+# derandomize: the same examples on every run, so the suite passes or fails the same
+# way on every machine and CI run (the @example cases pin what a search once found)
+FEW = settings(max_examples=20, deadline=None, derandomize=True,
                suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 
 VALID = {
     "p_d": st.floats(0, 1), "p_t1": st.floats(0, 1), "c_time": st.integers(1, 200),
     "growth_speed": st.integers(1, 60), "max_overlap": st.integers(1, 10),
-    "max_compression": st.floats(1e-3, 1.0), "compression_transmission": st.floats(0, 0.99),
+    "max_compression": st.floats(1e-3, 10.0), "compression_transmission": st.floats(0, 0.99),
     "cell_infancy": st.floats(0, 1),
     "spring_stiffness": st.floats(0, 1e4), "spring_damping": st.floats(0, 1e3),
     "damping": st.floats(1e-6, 1.0), "pymunk_steps": st.floats(1e-3, 5.0),
@@ -40,11 +42,17 @@ VALID = {
 
 @FEW
 @given(st.fixed_dictionaries({}, optional=VALID))
+@example({"p_d": 0.0, "growth_speed": 1, "iterations": 1, "compression_transmission": 0.0})
 def test_valid_parameters_never_crash_a_short_run(over):
     """Limit: the parameter ranges - any valid values run 60 iterations of a small
-    conjugating colony with the invariants held (overlap bound 1.0: extreme values).
-    Without cell friction no wall friction can be had (pymunk multiplies the two), so
-    that pair is drawn as the one valid combination."""
+    conjugating colony with the invariants held, at the bounds of extreme values:
+    contacts at most 1.0 cell width deep, at most 15 % of the cells' area overlapped,
+    no cell more than 75 % overlapped for 20 iterations.  The worst case found: growth
+    at every iteration with one solver iteration per step (the example): 0.51 deep,
+    8.7 % of the area, a cell 56 % overlapped (with 10 solver iterations 0.29, 3.1 %,
+    18 %); 150 random draws stayed below 0.28, 1.9 % and 10 %.  Without cell friction
+    no wall friction can be had (pymunk multiplies the two), so that pair is drawn as
+    the one valid combination."""
     if over.get("bac_friction") == 0:
         over = {**over, "wall_friction": 0.0}
     data = scene_mapping(["growth", "division", "conjugation"], width=200, height=200,
@@ -55,7 +63,8 @@ def test_valid_parameters_never_crash_a_short_run(over):
                                        "region": [40, 40, 160, 160]}],
                          parameters=over)
     sim = Simulator(scene_from_mapping(data), seed=1)
-    InvariantChecker(sim, [(5, 5, 195, 195)], overlap_bound=1.0).run(60, every=10)
+    InvariantChecker(sim, [(5, 5, 195, 195)], overlap_bound=1.0, peak_overlap_bound=0.15,
+                     cell_overlap_bound=0.75).run(60, every=10)
 
 
 INVALID = st.one_of(
