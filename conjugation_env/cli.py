@@ -31,7 +31,9 @@ import importlib.util
 import json
 import math
 import sys
+import tempfile
 import time
+from collections.abc import Iterable
 from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -49,7 +51,7 @@ if TYPE_CHECKING:
     from .sim.scene import Scene
     from .sim.simulator import Simulator
 
-__all__ = ["main", "backend_options", "CommandGroup", "COMMANDS_GROUP"]
+__all__ = ["main", "backend_options", "check_output_folder", "CommandGroup", "COMMANDS_GROUP"]
 
 #: The entry-point group through which other packages add sub-commands.
 COMMANDS_GROUP = "conjugation_env.commands"
@@ -157,6 +159,41 @@ def backend_options(fn):
     return fn
 
 
+def check_output_folder(out: Path, files: Iterable[str] = (), *, option: str = "--out",
+                        error: type[Exception] = click.ClickException) -> Path:
+    """Make the folder ``out`` (with its parents) and check, before any work, that the
+    files ``files`` (names under ``out``) can be written there; return ``out``.
+
+    A file is created in ``out`` and removed again (permission bits alone do not
+    tell, e.g. for root or on a read-only file system), and none of ``files`` may be
+    a folder.  A problem raises ``error`` with one line naming ``option`` and the path.
+    """
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise error(f"{option} {out}: is a file, not a folder") from None
+    except NotADirectoryError:
+        blocker = next((p for p in (*reversed(out.parents), out) if p.is_file()), out)
+        raise error(f"{option} {out}: cannot make this folder: {blocker} is a file") from None
+    except OSError as e:
+        raise error(f"{option} {out}: cannot make this folder ({e.strerror})") from None
+    try:
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".write-check-"):
+            pass
+    except OSError as e:
+        raise error(f"{option} {out}: cannot write in this folder ({e.strerror})") from None
+    for name in files:
+        if (out / name).is_dir():
+            raise error(f"{option} {out}: {out / name} is a folder, where the output file "
+                        f"{name} goes; remove it or choose another {option}")
+    return out
+
+
+#: The files ``run`` writes under ``--out`` (and, with the options, the movie and
+#: ``snapshot.npz``).
+RUN_FILES = ("metrics.csv", "final.npz", "colony.png", "timeseries.png", "summary.json")
+
+
 @main.command()
 @click.argument("scene")
 @click.option("--minutes", type=_Minutes(), default=None,
@@ -171,7 +208,9 @@ def backend_options(fn):
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: runs/SCENE).")
 @click.option("--snapshot-every", type=_Minutes(), default=None,
-              help="Also write snapshot.npz every this many simulated minutes.")
+              help="Also write snapshot.npz every this many simulated minutes (taking a "
+              "snapshot rebuilds the physics space, so it changes the trajectory's details; "
+              "README, 'Determinism and snapshots').")
 @click.option("--resume", is_flag=True, help="Continue from OUT/snapshot.npz.")
 @click.option("--mix-at", "mix_at", multiple=True, type=_Minutes(zero_ok=True),
               metavar="MIN", help="Mix (shuffle) the population at this simulated minute "
@@ -199,7 +238,9 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
 
     spec, sc, params = _run_spec(scene, assignments, accuracy, seed, minutes, mix_at)
     out = out or Path("runs") / sc.name.replace(":", "_")
-    out.mkdir(parents=True, exist_ok=True)
+    files = [*RUN_FILES, *([f"movie.{movie_format}"] if movie else []),
+             *(["snapshot.npz"] if snapshot_every else [])]
+    check_output_folder(out, files)
     snap_path = out / "snapshot.npz"
     sim, metrics_state = _simulator(spec, params, snap_path, resume)
     recorder = MetricsRecorder(sim)
@@ -230,7 +271,7 @@ def _run_spec(scene: str, assignments: tuple[str, ...], accuracy: str | None, se
     from .runs import RunSpec
 
     try:
-        sc = load_scene(scene)
+        sc = _load_scene(scene)
         overrides = dict(Parameters.parse_assignment(a) for a in assignments)
         if accuracy is not None:
             overrides = {"accuracy": accuracy, **overrides}
@@ -238,6 +279,24 @@ def _run_spec(scene: str, assignments: tuple[str, ...], accuracy: str | None, se
     except (SceneError, ParameterError) as e:
         raise click.ClickException(str(e)) from None
     return RunSpec(sc, overrides, seed=seed, minutes=minutes, mix_at=mix_at), sc, params
+
+
+def _load_scene(scene: str) -> Scene:
+    """:func:`load_scene`; a variant of a scene that has none is refused as such."""
+    try:
+        return load_scene(scene)
+    except SceneError as e:
+        base, sep, _ = scene.rpartition(":")
+        if not sep or Path(scene).exists():
+            raise
+        try:
+            has_variants = bool(load_scene(base).source.get("variants"))
+        except SceneError:
+            raise e from None
+        if has_variants:
+            raise
+        raise SceneError(f"scene {base!r} has no variants: run it as {base!r} "
+                         "('conjugation-env scenes' lists the scenes with variants)") from None
 
 
 def _simulator(spec: RunSpec, params: Parameters, snap_path: Path, resume: bool
@@ -266,19 +325,27 @@ def _simulator(spec: RunSpec, params: Parameters, snap_path: Path, resume: bool
 def _progress_bar(stack: contextlib.ExitStack, sim: Simulator, target: int, name: str
                   ) -> Observer:
     """An observer that moves a progress bar (stderr) every iteration; cell count and
-    Y every 200 iterations."""
+    Y every 200 iterations, and those of the final state when the bar closes."""
     from tqdm import tqdm
 
     from .runs import Observer
 
     bar = tqdm(total=target, initial=min(sim.iteration, target), unit="it", desc=name,
                file=sys.stderr)
-    stack.callback(bar.close)
+
+    def show_state() -> None:
+        bar.set_postfix(cells=sim.cells.n, Y=f"{sim.Y:.4f}", refresh=False)
+
+    def close() -> None:
+        show_state()
+        bar.close()
+
+    stack.callback(close)
 
     def advance(sim: Simulator) -> None:
         bar.update(sim.iteration - bar.n)
         if sim.iteration % 200 == 0:
-            bar.set_postfix(cells=sim.cells.n, Y=f"{sim.Y:.3f}", refresh=False)
+            show_state()
 
     return Observer(advance, iterations=1, at_start=False)
 
@@ -357,6 +424,7 @@ def validate(quick: bool, out: Path, seed_base: int, workers: int | None, backen
     from .parallel import BackendError
     from .validation import run_validation
 
+    check_output_folder(out, ("summary.csv", "summary.md", "results.json"))
     try:
         run_validation(quick=quick, out=out, seed_base=seed_base, echo=click.echo,
                        workers=workers, backend=backend, address=address)
@@ -392,14 +460,16 @@ def sweep(spec: Path, out: Path | None, workers: int | None, backend: str,
 
     try:
         sp = load_spec(spec)
+        target = out or Path("runs") / "sweep" / sp.name
         if dry_run:
-            target = out or Path("runs") / "sweep" / sp.name
             done = read_journal(target / "runs.jsonl")
             n_ok = sum(1 for r in sp.runs if done.get(r.key, {}).get("status") == "ok")
             click.echo(f"sweep {sp.name}: {len(sp.runs)} runs ({len(sp.scenes)} scenes); "
                        f"{n_ok} already done in {target}")
             return
-        res = run_sweep(sp, out, backend=backend, workers=workers, address=address, fmt=fmt,
+        check_output_folder(target, ("results.csv", "results.parquet", "spec.json",
+                                     "runs.jsonl"))
+        res = run_sweep(sp, target, backend=backend, workers=workers, address=address, fmt=fmt,
                         retry_failed=retry_failed, progress=progress, echo=click.echo)
     except (SweepError, BackendError) as e:
         raise click.ClickException(str(e)) from None

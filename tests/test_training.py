@@ -167,7 +167,10 @@ def test_train_strains_shared_policy_and_evaluate(tmp_path):
     assert r.exit_code != 0 and "flat_obs" in str(r.exception) + r.output
     r = CliRunner().invoke(main, ["train", "strains_v0", "--seed", "10000", "--hyperparams",
                                   str(hp_file), "--out", str(tmp_path)])
-    assert r.exit_code != 0 and "training seeds must be in" in str(r.exception)
+    assert r.exit_code == 1, r.output
+    assert r.output.strip().splitlines() == [
+        "Error: seed=10000: expected an integer in [0, 9999] (held-out evaluation seeds start "
+        "at 10000)"]
 
 
 def test_initial_action_probs_sets_the_untrained_policy():

@@ -13,10 +13,11 @@ import contextlib
 import json
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import click
 
-from conjugation_env.cli import backend_options
+from conjugation_env.cli import backend_options, check_output_folder
 
 __all__ = ["train", "evaluate"]
 
@@ -40,8 +41,8 @@ def _needs_extras(command: str) -> Iterator[None]:
                                  "help_option_names": []})
 @click.argument("args", nargs=-1, type=click.UNPROCESSED)
 def train(args: tuple[str, ...]) -> None:
-    """Train a policy: ENV_ID --algo ppo|dqn|sac [...] with SB3 (python -m training.train -h),
-    or ENV_ID --algo ppo --backend rllib [...] with RLlib (python -m training.rllib_train -h)."""
+    """Train a policy: ENV_ID --algo ppo|dqn|sac [...] with SB3 (conjugation-env train -h),
+    or ENV_ID --algo ppo --backend rllib [...] with RLlib (... --backend rllib -h)."""
     argv, backend = list(args), "sb3"
     for i, a in enumerate(argv):
         if a == "--backend" and i + 1 < len(argv):
@@ -52,17 +53,22 @@ def train(args: tuple[str, ...]) -> None:
             backend = a.split("=", 1)[1]
             del argv[i]
             break
-    if backend == "rllib":
-        from .rllib_train import main as rllib_main
+    from .train import InputError
 
-        rllib_main(argv)
-    elif backend == "sb3":
-        from .train import main as train_main
-
-        with _needs_extras("train"):
-            train_main(argv)
-    else:
+    if backend not in ("sb3", "rllib"):
         raise click.ClickException(f"--backend {backend!r}: expected sb3 (default) or rllib")
+    try:
+        if backend == "rllib":
+            from .rllib_train import main as rllib_main
+
+            rllib_main(argv, prog="conjugation-env train --backend rllib")
+        else:
+            from .train import main as train_main
+
+            with _needs_extras("train"):
+                train_main(argv, prog="conjugation-env train")
+    except InputError as e:
+        raise click.ClickException(str(e)) from None
 
 
 @click.command()
@@ -81,21 +87,73 @@ def train(args: tuple[str, ...]) -> None:
               help="Comma-separated baselines every policy is compared with, paired by seed "
                    "(e.g. untouched,schedule or untouched,constant:0).")
 @backend_options
+@click.option("--progress/--no-progress", default=True, show_default=True,
+              help="Show a progress bar (episodes done, per policy).")
 def evaluate(env_id: str, policies: str, episodes: int, seed_base: int, out: Path,
              env_kwargs: str, workers: int, references: str, backend: str,
-             address: str | None) -> None:
+             address: str | None, progress: bool) -> None:
     """Run policies on the same held-out seeds; write episodes, summary and paired tables, chart."""
     from conjugation_env.parallel import BackendError
 
+    from .evaluate import OUTPUT_FILES
     from .evaluate import evaluate as run_evaluation
 
     names = [p.strip() for p in policies.split(",") if p.strip()]
     refs = [p.strip() for p in references.split(",") if p.strip()]
+    kwargs = _env_kwargs(env_kwargs)
     try:
         with _needs_extras("evaluate"):
+            _check_policies(env_id, kwargs, names, refs)
+            check_output_folder(out, OUTPUT_FILES)
             run_evaluation(env_id, names, episodes=episodes, seed_base=seed_base, out=out,
-                           env_kwargs=json.loads(env_kwargs), workers=workers,
-                           references=refs, backend=backend, address=address,
-                           echo=click.echo)
+                           env_kwargs=kwargs, workers=workers, references=refs,
+                           backend=backend, address=address, echo=click.echo,
+                           progress=progress)
     except BackendError as e:
         raise click.ClickException(str(e)) from None
+
+
+def _env_kwargs(text: str) -> dict[str, Any]:
+    """The ``--env-kwargs`` JSON object (a usage error if it is not one)."""
+    try:
+        kwargs = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise click.BadParameter(f"{text!r} is not JSON ({e})", param_hint="--env-kwargs"
+                                 ) from None
+    if not isinstance(kwargs, dict):
+        raise click.BadParameter(f"{text!r}: expected a JSON object, e.g. "
+                                 '\'{"flat_obs": true}\'', param_hint="--env-kwargs")
+    return kwargs
+
+
+def _check_policies(env_id: str, env_kwargs: dict[str, Any], names: list[str],
+                    refs: list[str]) -> None:
+    """Make the env and every policy once, before any episode, so that an unknown env
+    id, a refused env kwarg, an unknown policy name or a missing model file is a
+    one-line error (the episodes themselves run in workers, which report tracebacks)."""
+    import gymnasium
+
+    import conjugation_env  # noqa: F401  (registers the ids)
+    from conjugation_env.envs.registration import ENV_IDS
+
+    from .evaluate import REFERENCE, STRAINS_IDS, episodes_for
+
+    if env_id not in STRAINS_IDS and env_id not in gymnasium.registry:
+        raise click.ClickException(f"ENV_ID {env_id!r}: no such env (known: "
+                                   f"{', '.join([*ENV_IDS, STRAINS_IDS[0]])})")
+    try:
+        episodes_for(env_id, REFERENCE, env_kwargs).close()
+    except (ValueError, TypeError, gymnasium.error.Error) as e:
+        raise click.ClickException(f"{env_id} with --env-kwargs {json.dumps(env_kwargs)}: "
+                                   f"{e}") from None
+    for name in dict.fromkeys([*refs, *names]):
+        option = "--policies" if name in names else "--references"
+        try:
+            episodes_for(env_id, name, env_kwargs).close()
+        except FileNotFoundError:
+            path = name.partition(":")[2]
+            also = "" if path.endswith(".zip") else f" (nor {path}.zip)"
+            raise click.ClickException(f"{option} {name}: no model file {path}{also}"
+                                       ) from None
+        except (ValueError, TypeError, gymnasium.error.Error) as e:
+            raise click.ClickException(f"{option} {name}: {e}") from None

@@ -50,6 +50,7 @@ import csv
 import io
 import json
 import math
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol
@@ -206,12 +207,13 @@ def run_episode(episodes: Episodes, seed: int) -> dict[str, Any]:
 
 
 def run_episodes(env_id: str, policy: str, seeds: Sequence[int],
-                 env_kwargs: dict[str, Any] | None = None, first_episode: int = 0
+                 env_kwargs: dict[str, Any] | None = None, first_episode: int = 0,
+                 on_episode: Callable[[str, int], Any] | None = None
                  ) -> list[dict[str, Any]]:
     """Run ``policy`` for one episode per env seed; one record per episode (columns
     :data:`EPISODE_COLUMNS`, numbered from ``first_episode``).  An episode depends
     only on its seed (``reset(seed=)`` of env and policy), so batches of seeds
-    can run anywhere."""
+    can run anywhere.  ``on_episode(policy, 1)`` is called after each episode."""
     episodes = episodes_for(env_id, policy, env_kwargs)
     rows = []
     try:
@@ -219,6 +221,8 @@ def run_episodes(env_id: str, policy: str, seeds: Sequence[int],
             record = {"policy": policy, "episode": first_episode + i,
                       **run_episode(episodes, int(seed))}
             rows.append({k: record[k] for k in EPISODE_COLUMNS})
+            if on_episode is not None:
+                on_episode(policy, 1)
     finally:
         episodes.close()
     return rows
@@ -226,12 +230,17 @@ def run_episodes(env_id: str, policy: str, seeds: Sequence[int],
 
 def _run_batches(env_id: str, policies: Sequence[str], seeds: Sequence[int],
                  env_kwargs: dict[str, Any] | None, workers: int, backend: str,
-                 address: str | None) -> list[dict[str, Any]]:
-    """Every policy on every seed, in (policy, episode) order."""
+                 address: str | None, progress: Callable[[str, int], Any] | None = None
+                 ) -> list[dict[str, Any]]:
+    """Every policy on every seed, in (policy, episode) order.  ``progress(policy, n)``:
+    ``n`` more episodes of ``policy`` done (after each episode where the batches run in
+    this process, ``workers=1``; else after each batch)."""
     per_policy = max(1, min(len(seeds), math.ceil(workers / len(policies))))
     size = math.ceil(len(seeds) / per_policy)
+    here = progress is not None and backend == "process" and workers == 1
     tasks = [{"env_id": env_id, "policy": p, "seeds": list(seeds[k:k + size]),
-              "env_kwargs": env_kwargs, "first_episode": k}
+              "env_kwargs": env_kwargs, "first_episode": k,
+              **({"on_episode": progress} if here else {})}
              for p in policies for k in range(0, len(seeds), size)]
     parts: list[list[dict[str, Any]] | None] = [None] * len(tasks)
     for oc in run_tasks(run_episodes, tasks, backend=backend, workers=workers,
@@ -241,6 +250,8 @@ def _run_batches(env_id: str, policies: Sequence[str], seeds: Sequence[int],
             raise RuntimeError(f"evaluate: policy {t['policy']!r} on seeds {t['seeds'][0]}.."
                                f"{t['seeds'][-1]} failed: {oc.error}\n{oc.traceback}")
         parts[oc.index] = oc.value
+        if progress is not None and not here:
+            progress(tasks[oc.index]["policy"], len(tasks[oc.index]["seeds"]))
     return [r for part in parts for r in part or ()]
 
 
@@ -285,7 +296,8 @@ def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
              env_kwargs: dict[str, Any] | None = None, workers: int = 1,
              references: Sequence[str] = (REFERENCE,),
              backend: str = "process", address: str | None = None,
-             echo: Callable[[str], Any] | None = print) -> dict[str, Any]:
+             echo: Callable[[str], Any] | None = print, progress: bool = False
+             ) -> dict[str, Any]:
     """Run, summarise and write; return ``{"episodes": rows, "summary": rows,
     "pairwise": rows, ...}``.  ``references``: the baselines every policy is
     compared with, paired by seed (``untouched`` always among them).
@@ -294,11 +306,14 @@ def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
     policy's seeds split into enough batches to keep ``workers`` busy) through
     :func:`conjugation_env.parallel.run_tasks`; the rows are the same as in
     one process.  A failed batch raises ``RuntimeError`` with its error.
+    ``progress``: show the episodes done, per policy, as a progress bar (stderr).
     """
     references = list(dict.fromkeys([REFERENCE, *references]))
     policies = list(dict.fromkeys([*references, *policies]))
     seeds = [seed_base + i for i in range(episodes)]
-    rows = _run_batches(env_id, policies, seeds, env_kwargs, workers, backend, address)
+    with _EpisodeBar(policies, episodes, enabled=progress) as bar:
+        rows = _run_batches(env_id, policies, seeds, env_kwargs, workers, backend, address,
+                            bar.advance)
     result = {"env_id": env_id, "env_kwargs": env_kwargs or {}, "seeds": seeds,
               "policies": policies, "references": references, "episodes": rows,
               "summary": summarise(rows, policies),
@@ -311,6 +326,37 @@ def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
         echo(ptable.rstrip())
         echo(f"-> {out}/")
     return result
+
+
+class _EpisodeBar:
+    """A tqdm bar (stderr) of the episodes done, its postfix the count of the policy
+    that last moved it (``policy 3/15``); ``enabled=False``: nothing is shown."""
+
+    def __init__(self, policies: Sequence[str], episodes: int, enabled: bool) -> None:
+        from tqdm import tqdm
+
+        self.episodes = episodes
+        self.done = dict.fromkeys(policies, 0)
+        self.bar = tqdm(total=len(policies) * episodes, unit="episode", desc="evaluate",
+                        disable=not enabled, file=sys.stderr)
+
+    def advance(self, policy: str, n: int) -> None:
+        """``n`` more episodes of ``policy`` done."""
+        self.done[policy] += n
+        self.bar.set_postfix_str(f"{policy} {self.done[policy]}/{self.episodes}",
+                                 refresh=False)
+        self.bar.update(n)
+
+    def __enter__(self) -> _EpisodeBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.bar.close()
+
+
+#: The files :func:`evaluate` writes under ``out``.
+OUTPUT_FILES = ("episodes.csv", "summary.csv", "summary.md", "pairwise.csv", "pairwise.md",
+                "results.json", "final_Y.png")
 
 
 def _write_results(out: Path, result: dict[str, Any]) -> tuple[str, str]:

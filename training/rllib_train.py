@@ -42,12 +42,13 @@ import argparse
 import csv
 import io
 import json
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from conjugation_env.loader import load_mapping
+
+from .train import ArgumentParser, input_error, run_script
 
 __all__ = ["train_rllib", "make_rllib_env", "main", "HYPERPARAMS_PATH", "STRAINS_ID",
            "SHARED_MODULE"]
@@ -204,9 +205,7 @@ def train_rllib(env_id: str, *, timesteps: int | None = None, iterations: int | 
     ray, PPOConfig = _import_rllib()
     from conjugation_env.sim.io import atomic_write_text
 
-    if not (0 <= seed < _MAX_SEED):
-        raise ValueError(f"seed={seed}: expected 0 <= seed < {_MAX_SEED} (evaluation seeds "
-                         "start at 10000)")
+    _check_seed(seed)
     hp = dict(hyperparams) if hyperparams is not None else load_rllib_hyperparams(
         env_id, hyperparams_path)
     kw = {"flat_obs": True, **(hp.get("env_kwargs") or {}), **(env_kwargs or {})}
@@ -242,6 +241,13 @@ def train_rllib(env_id: str, *, timesteps: int | None = None, iterations: int | 
     return ckpt_dir
 
 
+def _check_seed(seed: int) -> None:
+    """Refuse (ValueError) a seed whose env runners' seeds could reach the held-out ones."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < _MAX_SEED:
+        raise ValueError(f"seed={seed!r}: expected an integer in [0, {_MAX_SEED - 1}] "
+                         "(held-out evaluation seeds start at 10000)")
+
+
 def _write_progress(path: Path, rows: list[dict[str, Any]]) -> None:
     from conjugation_env.sim.io import atomic_write_text
 
@@ -252,9 +258,10 @@ def _write_progress(path: Path, rows: list[dict[str, Any]]) -> None:
     atomic_write_text(path, buf.getvalue())
 
 
-def main(argv: list[str] | None = None) -> Path:
-    p = argparse.ArgumentParser(prog="python -m training.rllib_train",
-                                description=__doc__.split("\n")[0])
+def main(argv: list[str] | None = None, prog: str = "python -m training.rllib_train") -> Path:
+    """The command line (``prog`` names it in the help); a refused argument raises
+    :class:`training.train.InputError` before Ray starts."""
+    p = ArgumentParser(prog=prog, description=__doc__.split("\n")[0])
     p.add_argument("env_id", help="a Gymnasium id (conjugation_env/Mixing-v0...) or strains_v0")
     p.add_argument("--algo", default="ppo", choices=["ppo"])
     p.add_argument("--backend", default="rllib", choices=["rllib"],
@@ -264,7 +271,9 @@ def main(argv: list[str] | None = None) -> Path:
                    help="stop after this many training iterations instead")
     p.add_argument("--env-runners", type=int, default=None,
                    help="remote sampling workers (default: the YAML's, else 1)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0,
+                   help=f"0 <= seed < {_MAX_SEED} (the env runners' seeds stay below the "
+                   "held-out seeds, from 10000)")
     p.add_argument("--out", default="runs/training")
     p.add_argument("--env-kwargs", default="{}", help="JSON dict of env kwargs")
     p.add_argument("--hyperparams", default=None, help="another YAML file")
@@ -274,12 +283,23 @@ def main(argv: list[str] | None = None) -> Path:
     p.add_argument("--checkpoint-every", type=int, default=10, help="iterations")
     p.add_argument("--resume", default=None, help="a checkpoint folder to continue from")
     a = p.parse_args(argv)
+    try:
+        try:
+            env_kwargs = json.loads(a.env_kwargs)
+        except json.JSONDecodeError as e:
+            raise ValueError(f"--env-kwargs {a.env_kwargs!r}: not JSON ({e})") from None
+        if not isinstance(env_kwargs, dict):
+            raise ValueError(f"--env-kwargs {a.env_kwargs!r}: expected a JSON object")
+        _check_seed(a.seed)
+        hp = load_rllib_hyperparams(a.env_id, a.hyperparams)
+    except ValueError as e:
+        raise input_error(e) from None
     return train_rllib(a.env_id, timesteps=a.timesteps, iterations=a.iterations,
                        env_runners=a.env_runners, seed=a.seed, out=a.out,
-                       env_kwargs=json.loads(a.env_kwargs), hyperparams_path=a.hyperparams,
+                       env_kwargs=env_kwargs, hyperparams=hp,
                        address=a.address, num_cpus=a.num_cpus,
                        checkpoint_every=a.checkpoint_every, resume=a.resume)
 
 
 if __name__ == "__main__":  # pragma: no cover
-    main(sys.argv[1:])
+    run_script(main, "python -m training.rllib_train")

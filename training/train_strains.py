@@ -30,16 +30,25 @@ SB3 model files are pickles: load only trusted files.
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .train import TRAIN_SEED_LIMIT, learner_logging, load_hyperparams, set_torch_threads
+from conjugation_env.checks import integer, range_text
+
+from .train import (
+    TRAIN_SEED_LIMIT,
+    ArgumentParser,
+    input_error,
+    load_hyperparams,
+    progress_callbacks,
+    run_script,
+    set_torch_threads,
+    tensorboard_log,
+)
 
 __all__ = ["train_strains", "evaluate_strains", "main", "ENV_ID"]
 
@@ -120,21 +129,15 @@ def train_strains(*, timesteps: int | None = None, n_envs: int | None = None, se
     set_torch_threads(torch_threads)
     hp = dict(hyperparams) if hyperparams is not None else load_hyperparams(
         "ppo", ENV_ID, hyperparams_path)
-    n_envs = int(n_envs if n_envs is not None else hp.get("n_envs", 1))
-    timesteps = int(timesteps if timesteps is not None else hp.get("n_timesteps", 30_000))
-    if not 0 <= seed < TRAIN_SEED_LIMIT:
-        raise ValueError(f"seed={seed}: training seeds must be in [0, {TRAIN_SEED_LIMIT}) "
-                         f"(evaluation seeds start at {TRAIN_SEED_LIMIT})")
-    if eval_episodes and eval_seed_base < TRAIN_SEED_LIMIT:
-        raise ValueError(f"eval_seed_base={eval_seed_base}: held-out seeds start at "
-                         f"{TRAIN_SEED_LIMIT}")
+    n_envs = integer("n_envs", n_envs if n_envs is not None else hp.get("n_envs", 1), lo=1)
+    timesteps = integer("timesteps", timesteps if timesteps is not None
+                        else hp.get("n_timesteps", 30_000), lo=1)
+    run_dir = _check(seed, eval_episodes, eval_seed_base, out)
     env_kwargs = dict(hp.get("env_kwargs") or {})
     algo_kwargs = {k: v for k, v in hp.items() if k not in _SCRIPT_KEYS}
-    run_dir = Path(out) / "strains_v0" / f"ppo_seed{seed}"
-    run_dir.mkdir(parents=True, exist_ok=True)
     set_random_seed(seed)
     vec = _vec_env(env_kwargs, n_envs, seed)
-    tb_dir, progress_bar = learner_logging(run_dir, progress_bar, echo)
+    tb_dir = tensorboard_log(run_dir, echo)
     model = PPO(hp.get("policy", "MlpPolicy"), vec, verbose=verbose, device="cpu",
                 tensorboard_log=tb_dir, **algo_kwargs)
     config = {"env_id": ENV_ID, "algo": "ppo", "seed": seed, "n_envs": n_envs,
@@ -143,7 +146,8 @@ def train_strains(*, timesteps: int | None = None, n_envs: int | None = None, se
     atomic_write_text(run_dir / "config.json", json.dumps(config, indent=2, default=str) + "\n")
     ckpt = CheckpointCallback(save_freq=max(1, save_freq // vec.num_envs),
                               save_path=str(run_dir / "checkpoints"), name_prefix="ppo")
-    model.learn(total_timesteps=timesteps, callback=ckpt, progress_bar=progress_bar,
+    model.learn(total_timesteps=timesteps,
+                callback=[ckpt, *progress_callbacks(model, timesteps, progress_bar, echo)],
                 tb_log_name="ppo")
     final = run_dir / "final_model.zip"
     model.save(final)
@@ -159,13 +163,36 @@ def train_strains(*, timesteps: int | None = None, n_envs: int | None = None, se
     return final
 
 
-def main(argv: Sequence[str] | None = None) -> Path:
-    p = argparse.ArgumentParser(prog="python -m training.train_strains",
-                                description=__doc__.split("\n")[0])
+def _check(seed: int, eval_episodes: int, eval_seed_base: int, out: str | Path) -> Path:
+    """Refuse (ValueError) a training seed that reaches the held-out seeds, held-out
+    seeds below them, or an output folder that cannot take the run's files; return
+    the run's folder (made)."""
+    from conjugation_env.cli import check_output_folder
+
+    why = f" (held-out evaluation seeds start at {TRAIN_SEED_LIMIT})"
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < TRAIN_SEED_LIMIT:
+        raise ValueError(f"seed={seed!r}: expected "
+                         f"{range_text('an integer', 0, TRAIN_SEED_LIMIT - 1)}{why}")
+    integer("eval_episodes", eval_episodes, lo=0)
+    if eval_episodes and not (isinstance(eval_seed_base, int)
+                              and eval_seed_base >= TRAIN_SEED_LIMIT):
+        raise ValueError(f"eval_seed_base={eval_seed_base!r}: expected "
+                         f"{range_text('an integer', TRAIN_SEED_LIMIT)}{why}")
+    run_dir = Path(out) / "strains_v0" / f"ppo_seed{seed}"
+    return check_output_folder(run_dir, ("final_model.zip", "config.json", "evaluation.json",
+                                         "evaluation.md"), error=ValueError)
+
+
+def main(argv: Sequence[str] | None = None, prog: str = "python -m training.train_strains"
+         ) -> Path:
+    """The command line (``prog`` names it in the help); a refused argument raises
+    :class:`training.train.InputError` before anything is built."""
+    p = ArgumentParser(prog=prog, description=__doc__.split("\n")[0])
     p.add_argument("--timesteps", type=int, default=None,
                    help="SB3 timesteps (env steps x agents); default: the YAML's n_timesteps")
     p.add_argument("--n-envs", type=int, default=None, help="default: the YAML's n_envs")
-    p.add_argument("--seed", type=int, default=0, help="training seed (< 10000)")
+    p.add_argument("--seed", type=int, default=0,
+                   help=f"training seed, 0 <= seed < {TRAIN_SEED_LIMIT} (the held-out seeds)")
     p.add_argument("--out", default="runs/training")
     p.add_argument("--hyperparams", default=None, help="another YAML file")
     p.add_argument("--save-freq", type=int, default=10_000)
@@ -173,11 +200,20 @@ def main(argv: Sequence[str] | None = None) -> Path:
     p.add_argument("--eval-seed-base", type=int, default=10_000)
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
+    try:
+        hp = load_hyperparams("ppo", ENV_ID, a.hyperparams)
+        for name, value in (("--n-envs", a.n_envs), ("--timesteps", a.timesteps)):
+            if value is not None:
+                integer(name, value, lo=1)
+        integer("--save-freq", a.save_freq, lo=1)
+        _check(a.seed, a.eval_episodes, a.eval_seed_base, a.out)
+    except (ValueError, KeyError, OSError) as e:
+        raise input_error(e) from None
     return train_strains(timesteps=a.timesteps, n_envs=a.n_envs, seed=a.seed, out=a.out,
-                         hyperparams_path=a.hyperparams, save_freq=a.save_freq,
+                         hyperparams=hp, save_freq=a.save_freq,
                          eval_episodes=a.eval_episodes, eval_seed_base=a.eval_seed_base,
                          progress_bar=not a.no_progress)
 
 
 if __name__ == "__main__":  # pragma: no cover
-    main(sys.argv[1:])
+    run_script(main, "python -m training.train_strains")
