@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
+import pytest
 from click.testing import CliRunner
 
 from conjugation_env.cli import main
@@ -183,3 +185,119 @@ def test_a_missing_optional_dependency_is_one_line(monkeypatch, tmp_path):
     assert res.exit_code == 1
     lines = res.output.strip().splitlines()
     assert len(lines) == 1 and "gymnasium" in lines[0] and "conjugation_env[train]" in lines[0]
+
+
+def one_line_error(res) -> str:
+    """The one ``Error: ...`` line a refused command ends with (exit status 1 or 2, no
+    traceback)."""
+    assert res.exit_code in (1, 2), res.output
+    assert "Traceback" not in res.output, res.output
+    last = res.output.strip().splitlines()[-1]
+    assert last.startswith("Error: "), res.output
+    return last
+
+
+def _never_run(monkeypatch):
+    """Make a simulation fail loudly: the checks must refuse before any runs."""
+    import conjugation_env.runs
+
+    def run(*args, **kwargs):
+        raise AssertionError("simulated before checking the output folder")
+
+    monkeypatch.setattr(conjugation_env.runs, "run", run)
+
+
+def test_output_folder_problems_are_one_line_before_the_run(tmp_path, monkeypatch):
+    _never_run(monkeypatch)
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    res = CliRunner().invoke(main, ["run", "plain", "--out", str(afile / "sub")])
+    assert one_line_error(res) == (f"Error: --out {afile / 'sub'}: cannot make this folder: "
+                                   f"{afile} is a file")
+    assert res.exit_code == 1
+    out = tmp_path / "out"
+    (out / "metrics.csv").mkdir(parents=True)
+    res = CliRunner().invoke(main, ["run", "plain", "--out", str(out)])
+    assert one_line_error(res) == (f"Error: --out {out}: {out / 'metrics.csv'} is a folder, "
+                                   "where the output file metrics.csv goes; remove it or "
+                                   "choose another --out")
+    (out / "metrics.csv").rmdir()
+    (out / "movie.mp4").mkdir()
+    res = CliRunner().invoke(main, ["run", "plain", "--out", str(out), "--movie",
+                                    "--movie-format", "mp4"])
+    assert "movie.mp4 is a folder" in one_line_error(res)
+    assert not [p.name for p in out.iterdir() if p.name != "movie.mp4"]  # nothing left
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes in a read-only folder: the "
+                    "permission bits would not refuse the write this test checks")
+def test_a_read_only_out_folder_is_one_line_before_the_run(tmp_path, monkeypatch):
+    _never_run(monkeypatch)
+    out = tmp_path / "ro"
+    out.mkdir()
+    out.chmod(0o555)
+    try:
+        res = CliRunner().invoke(main, ["run", "plain", "--out", str(out)])
+    finally:
+        out.chmod(0o755)
+    assert one_line_error(res) == (f"Error: --out {out}: cannot write in this folder "
+                                   "(Permission denied)")
+
+
+def test_validate_and_sweep_check_their_output_folder_first(tmp_path, monkeypatch):
+    import conjugation_env.sweep
+    import conjugation_env.validation
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("ran before checking the output folder")
+
+    monkeypatch.setattr(conjugation_env.validation, "run_validation", refuse)
+    monkeypatch.setattr(conjugation_env.sweep, "run_sweep", refuse)
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    res = CliRunner().invoke(main, ["validate", "--quick", "--out", str(afile / "v")])
+    assert one_line_error(res) == (f"Error: --out {afile / 'v'}: cannot make this folder: "
+                                   f"{afile} is a file")
+    spec = tmp_path / "s.toml"
+    spec.write_text('scenes = ["plain"]\nseeds = [0]\nminutes = 1\n')
+    (tmp_path / "sw" / "results.csv").mkdir(parents=True)
+    res = CliRunner().invoke(main, ["sweep", str(spec), "--out", str(tmp_path / "sw")])
+    assert "results.csv is a folder" in one_line_error(res)
+    res = CliRunner().invoke(main, ["sweep", str(tmp_path / "missing.toml")])
+    assert "missing.toml: cannot be read" in one_line_error(res)
+
+
+def test_a_variant_of_a_scene_without_variants_says_so():
+    res = CliRunner().invoke(main, ["run", "plain:nosuchvariant"])
+    assert one_line_error(res) == (
+        "Error: scene 'plain' has no variants: run it as 'plain' ('conjugation-env scenes' "
+        "lists the scenes with variants)")
+    res = CliRunner().invoke(main, ["run", "mixing:nosuchvariant"])
+    line = one_line_error(res)
+    assert "no variant 'nosuchvariant'; known: ['1x2'," in line  # the list, where there is one
+
+
+def test_run_progress_bar_ends_on_the_final_state(tmp_path):
+    out = tmp_path / "p"
+    res = CliRunner().invoke(main, ["run", "plain", "--minutes", "60", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "summary.json").read_text())
+    y = res.stdout.split("Y=")[1].split(",")[0]  # the result line's Y (4 decimals)
+    final = res.stderr.strip().split("\r")[-1]  # the bar as it was left
+    assert "270/270" in final, final
+    assert f"cells={summary['total']}" in final and f"Y={y}" in final, final
+
+
+def test_an_unwritable_out_folder_is_one_line(tmp_path, monkeypatch):
+    """What the read-only test checks, where the permission bits cannot (root): a folder
+    that refuses the probe file is refused in one line, before the run."""
+    import conjugation_env.cli as cli
+
+    def refuse(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    _never_run(monkeypatch)
+    monkeypatch.setattr(cli.tempfile, "NamedTemporaryFile", refuse)
+    res = CliRunner().invoke(main, ["run", "plain", "--out", str(tmp_path)])
+    assert one_line_error(res) == (f"Error: --out {tmp_path}: cannot write in this folder "
+                                   "(Permission denied)")

@@ -270,3 +270,116 @@ def test_one_episode_loop_gives_the_env_loops_records():
     assert rows[0]["return"] == float(np.mean(list(returns.values())))
     assert (rows[0]["steps"], rows[0]["final_Y"], rows[0]["mixes"]) == (steps, par.sim.Y, 0)
     par.close()
+
+
+def _one_line_error(res) -> str:
+    """The one ``Error: ...`` line a refused command ends with (exit status 1 or 2, no
+    traceback)."""
+    assert res.exit_code in (1, 2), res.output
+    assert "Traceback" not in res.output, res.output
+    last = res.output.strip().splitlines()[-1]
+    assert last.startswith("Error: "), res.output
+    return last
+
+
+def test_bad_train_and_evaluate_input_is_one_line(tmp_path, monkeypatch):
+    from click.testing import CliRunner
+
+    import training.evaluate
+    from conjugation_env.cli import main
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("evaluated before checking the arguments")
+
+    monkeypatch.setattr(training.evaluate, "evaluate", refuse)
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    cases = [
+        (["train", ENV, "--seed", "6000"], "Error: seed=6000: expected an integer in [0, 4998] "
+         "with n_envs=2 (the training envs take seed + i for i < n_envs, below 5000; the "
+         "EvalCallback env seed + 5000; held-out evaluation seeds start at 10000)"),
+        (["train", "conjugation_env/Nope-v0"], "Error: env_id='conjugation_env/Nope-v0': no "
+         "such env (known: conjugation_env/Mixing-v0, conjugation_env/Flow-v0, "
+         "conjugation_env/Conjugation-v0; strains_v0 for the PettingZoo env)"),
+        (["train", ENV, "--algo", "foo"], "Error: argument --algo: invalid choice: 'foo' "
+         "(choose from 'ppo', 'dqn', 'sac')"),
+        (["train", ENV, "--resume", str(tmp_path / "x.zip")],
+         f"Error: resume={str(tmp_path / 'x.zip')!r}: no such model file"),
+        (["train", ENV, "--out", str(afile)], f"Error: --out {afile}/conjugation_env_Mixing-v0/"
+         f"ppo_seed0: cannot make this folder: {afile} is a file"),
+        (["evaluate", "conjugation_env/Nope-v0"], "Error: ENV_ID 'conjugation_env/Nope-v0': "
+         "no such env (known: conjugation_env/Mixing-v0, conjugation_env/Flow-v0, "
+         "conjugation_env/Conjugation-v0, strains_v0)"),
+        (["evaluate", ENV, "--policies", "bogus"], "Error: --policies bogus: unknown agent "
+         "'bogus': expected one of "),
+        (["evaluate", ENV, "--policies", "ppo:nofile.zip"],
+         "Error: --policies ppo:nofile.zip: no model file nofile.zip"),
+        (["evaluate", ENV, "--references", "untouched,schedule:x"],
+         "Error: --references schedule:x: agent 'schedule:x': expected schedule:NUMBER"),
+        (["evaluate", ENV, "--env-kwargs", '{"foo": 1}'],
+         f'Error: {ENV} with --env-kwargs {{"foo": 1}}: '),
+        (["evaluate", ENV, "--env-kwargs", "{bad"], "Error: Invalid value for --env-kwargs: "
+         "'{bad' is not JSON"),
+    ]
+    for args, expected in cases:
+        res = CliRunner().invoke(main, [*args, *(["--out", str(tmp_path / "o")]
+                                                 if "--out" not in args else [])])
+        assert _one_line_error(res).startswith(expected), (args, res.output)
+    out = tmp_path / "ev"
+    (out / "summary.md").mkdir(parents=True)
+    res = CliRunner().invoke(main, ["evaluate", ENV, "--out", str(out)])
+    assert "summary.md is a folder" in _one_line_error(res)
+
+
+def test_train_help_names_the_command_and_the_seed_rule():
+    from click.testing import CliRunner
+
+    from conjugation_env.cli import main
+
+    res = CliRunner().invoke(main, ["train", "--help"])
+    assert res.exit_code == 0, res.output
+    text = " ".join(res.output.split())
+    assert text.startswith("usage: conjugation-env train ")
+    assert "training seed, 0 <= seed <= 5000 - n_envs: the training envs take seed + i, the " \
+           "EvalCallback env seed + 5000, all below the held-out seeds (from 10000)" in text
+    res = CliRunner().invoke(main, ["train", "strains_v0", "--help"])
+    assert " ".join(res.output.split()).startswith("usage: conjugation-env train strains_v0 ")
+
+
+def test_evaluate_shows_its_episodes_in_a_progress_bar(tmp_path):
+    from click.testing import CliRunner
+
+    from conjugation_env.cli import main
+
+    args = ["evaluate", ENV, "--policies", "schedule", "--episodes", "2",
+            "--env-kwargs", json.dumps(KW)]
+    res = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "a")])
+    assert res.exit_code == 0, res.output
+    bar = res.stderr.strip().split("\r")
+    assert "untouched 1/2" in res.stderr and "schedule 1/2" in res.stderr  # after each episode
+    assert "4/4" in bar[-1] and "schedule 2/2" in bar[-1], bar[-1]
+    res = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "b"), "--no-progress"])
+    assert res.exit_code == 0 and res.stderr == "", res.stderr
+
+
+def test_the_train_bar_counts_the_steps_sb3_takes(tmp_path, capsys):
+    from types import SimpleNamespace
+
+    from stable_baselines3.common.type_aliases import TrainFreq, TrainFrequencyUnit
+
+    from training.progress import planned_steps, rollout_steps
+    from training.train import train
+
+    ppo = SimpleNamespace(n_envs=2, n_steps=264)  # Mixing-v0's shipped PPO settings
+    assert rollout_steps(ppo) == 528 and planned_steps(ppo, 2000) == 2112
+    dqn = SimpleNamespace(n_envs=2, train_freq=TrainFreq(4, TrainFrequencyUnit.STEP))
+    assert planned_steps(dqn, 2000) == 2000 and planned_steps(dqn, 2001) == 2008
+    said = []
+    hp = {"policy": "MlpPolicy", "n_steps": 32, "batch_size": 32, "n_epochs": 1,
+          "env_kwargs": KW}
+    train(ENV, "ppo", timesteps=40, n_envs=1, seed=1, out=tmp_path, hyperparams=hp,
+          eval_freq=10_000, eval_episodes=1, save_freq=10_000, progress_bar=True, verbose=0,
+          echo=said.append)
+    assert "timesteps 40: SB3 learns in whole rollouts of 32 steps, so it takes 64" in said
+    final = capsys.readouterr().err.strip().split("\r")[-1]
+    assert "64/64" in final, final

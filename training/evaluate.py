@@ -338,7 +338,7 @@ class _EpisodeBar:
         self.episodes = episodes
         self.done = dict.fromkeys(policies, 0)
         self.bar = tqdm(total=len(policies) * episodes, unit="episode", desc="evaluate",
-                        disable=not enabled, file=sys.stderr)
+                        disable=not enabled, file=sys.stderr, mininterval=0)  # every one
 
     def advance(self, policy: str, n: int) -> None:
         """``n`` more episodes of ``policy`` done."""
