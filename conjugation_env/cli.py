@@ -208,9 +208,9 @@ RUN_FILES = ("metrics.csv", "final.npz", "colony.png", "timeseries.png", "summar
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Output folder (default: runs/SCENE).")
 @click.option("--snapshot-every", type=_Minutes(), default=None,
-              help="Also write snapshot.npz every this many simulated minutes (taking a "
-              "snapshot rebuilds the physics space, so it changes the trajectory's details; "
-              "README, 'Determinism and snapshots').")
+              help="Also write snapshot.npz every this many simulated minutes (a snapshot "
+              "rebuilds the physics space, so the run's details, not its statistics, differ "
+              "from a run without snapshots; README, 'Determinism and snapshots').")
 @click.option("--resume", is_flag=True, help="Continue from OUT/snapshot.npz.")
 @click.option("--mix-at", "mix_at", multiple=True, type=_Minutes(zero_ok=True),
               metavar="MIN", help="Mix (shuffle) the population at this simulated minute "
