@@ -295,8 +295,9 @@ def _load_scene(scene: str) -> Scene:
             raise e from None
         if has_variants:
             raise
-        raise SceneError(f"scene {base!r} has no variants: run it as {base!r} "
-                         "('conjugation-env scenes' lists the scenes with variants)") from None
+        raise SceneError(f"no scene {scene!r}: scene {base!r} has no variants; run it as "
+                         f"{base!r} ('conjugation-env scenes' lists the scenes with variants)"
+                         ) from None
 
 
 def _simulator(spec: RunSpec, params: Parameters, snap_path: Path, resume: bool

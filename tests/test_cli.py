@@ -270,8 +270,8 @@ def test_validate_and_sweep_check_their_output_folder_first(tmp_path, monkeypatc
 def test_a_variant_of_a_scene_without_variants_says_so():
     res = CliRunner().invoke(main, ["run", "plain:nosuchvariant"])
     assert one_line_error(res) == (
-        "Error: scene 'plain' has no variants: run it as 'plain' ('conjugation-env scenes' "
-        "lists the scenes with variants)")
+        "Error: no scene 'plain:nosuchvariant': scene 'plain' has no variants; run it as "
+        "'plain' ('conjugation-env scenes' lists the scenes with variants)")
     res = CliRunner().invoke(main, ["run", "mixing:nosuchvariant"])
     line = one_line_error(res)
     assert "no variant 'nosuchvariant'; known: ['1x2'," in line  # the list, where there is one
