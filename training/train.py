@@ -228,9 +228,10 @@ def _settings(env_id: str, algo: str, hp: dict[str, Any], seed: int, timesteps: 
     cannot take the run's files."""
     from conjugation_env.cli import check_output_folder
 
-    n_envs = integer("n_envs", n_envs if n_envs is not None else hp.get("n_envs", 1), lo=1)
+    n_envs = integer("n_envs", n_envs if n_envs is not None else hp.get("n_envs", 1), lo=1,
+                     integral_floats=True)
     timesteps = integer("timesteps", timesteps if timesteps is not None
-                        else hp.get("n_timesteps", 100_000), lo=1)
+                        else hp.get("n_timesteps", 100_000), lo=1, integral_floats=True)
     hi = EVAL_CALLBACK_OFFSET - n_envs
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= hi:
         raise ValueError(
@@ -325,7 +326,7 @@ def _callbacks(s: _Settings, eval_env: Any, run_dir: Path, eval_freq: int,
     ]
 
 
-def prepare(env_id: str, algo: str = "ppo", *, timesteps: int | None = None,
+def _prepare(env_id: str, algo: str = "ppo", *, timesteps: int | None = None,
             n_envs: int | None = None, seed: int = 0, out: str | Path = "runs/training",
             resume: str | Path | None = None, normalize: bool | None = None,
             hyperparams: dict[str, Any] | None = None,
@@ -359,9 +360,9 @@ def train(env_id: str, algo: str = "ppo", *, timesteps: int | None = None,
     ``hyperparams`` replaces the YAML entry when given (tests use it).
     ``eval_freq`` / ``save_freq`` are in total env steps (over all envs).
     ``timesteps`` is rounded up to whole rollouts (:mod:`training.progress`).
-    Bad arguments are refused before anything is built (:func:`prepare`).
+    Bad arguments are refused before anything is built (:func:`_prepare`).
     """
-    s = prepare(env_id, algo, timesteps=timesteps, n_envs=n_envs, seed=seed, out=out,
+    s = _prepare(env_id, algo, timesteps=timesteps, n_envs=n_envs, seed=seed, out=out,
                 resume=resume, normalize=normalize, hyperparams=hyperparams,
                 hyperparams_path=hyperparams_path)
     return _learn(s, eval_freq=eval_freq, eval_episodes=eval_episodes, save_freq=save_freq,
@@ -435,7 +436,7 @@ def main(argv: list[str] | None = None, prog: str = "python -m training.train") 
     try:
         for name in ("eval_freq", "eval_episodes", "save_freq"):
             integer(f"--{name.replace('_', '-')}", getattr(a, name), lo=1)
-        s = prepare(a.env_id, a.algo, timesteps=a.timesteps, n_envs=a.n_envs, seed=a.seed,
+        s = _prepare(a.env_id, a.algo, timesteps=a.timesteps, n_envs=a.n_envs, seed=a.seed,
                     out=a.out, resume=a.resume, normalize=a.normalize,
                     hyperparams_path=a.hyperparams)
     except (ValueError, KeyError, OSError) as e:

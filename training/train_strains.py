@@ -129,9 +129,10 @@ def train_strains(*, timesteps: int | None = None, n_envs: int | None = None, se
     set_torch_threads(torch_threads)
     hp = dict(hyperparams) if hyperparams is not None else load_hyperparams(
         "ppo", ENV_ID, hyperparams_path)
-    n_envs = integer("n_envs", n_envs if n_envs is not None else hp.get("n_envs", 1), lo=1)
+    n_envs = integer("n_envs", n_envs if n_envs is not None else hp.get("n_envs", 1), lo=1,
+                     integral_floats=True)
     timesteps = integer("timesteps", timesteps if timesteps is not None
-                        else hp.get("n_timesteps", 30_000), lo=1)
+                        else hp.get("n_timesteps", 30_000), lo=1, integral_floats=True)
     run_dir = _check(seed, eval_episodes, eval_seed_base, out)
     env_kwargs = dict(hp.get("env_kwargs") or {})
     algo_kwargs = {k: v for k, v in hp.items() if k not in _SCRIPT_KEYS}
