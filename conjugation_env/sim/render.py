@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import math
 import warnings
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -35,7 +36,7 @@ if TYPE_CHECKING:
 
 __all__ = ["ROLE_COLOURS", "BACKGROUND", "capsule_polygons", "resolve_gfp_scale", "draw_colony",
            "draw_flow_arrows", "render_rgb", "MovieWriter", "save_colony_png",
-           "save_timeseries_png"]
+           "save_timeseries_png", "timeseries_figure", "TIMESERIES_PANELS"]
 
 ROLE_COLOURS = ("#c0392b", "#f1c40f", "#27ae60")  # donor, recipient, transconjugant
 #: Strain colours, for multi-strain scenes without conjugation (the paper's Fig. 4:
@@ -436,40 +437,64 @@ def save_colony_png(sim: Simulator, path: str | Path, title: str | None = None, 
     return Path(path)
 
 
-def save_timeseries_png(table: dict[str, np.ndarray], path: str | Path,
-                        title: str = "") -> Path:
-    """Plot the metrics time series (counts, Y, density, ordering, overlap) to a PNG."""
-    import matplotlib
+#: The panels of :func:`timeseries_figure` after the counts: (y label, lines), each line
+#: (column, legend text or None, colour, line style).  Labels follow the definitions in
+#: :mod:`conjugation_env.sim.metrics`.
+TIMESERIES_PANELS = (
+    ("conjugation frequency Y = T/(R+T)", (("Y", None, "#2c3e50", "-"),)),
+    ("density: cell area / monitored area", (("density", None, "#2c3e50", "-"),)),
+    ("alignment with the scene axis", (("order_cos", "mean |cos θ|", "#2c3e50", "-"),
+                                       ("order_nematic", "nematic ⟨cos 2θ⟩", "#8e44ad", "--"))),
+    ("velocity gradient (1/min)", (("velocity_gradient", None, "#2c3e50", "-"),)),
+    ("contact depth (cell widths 2·width)", (("overlap_mean", "mean over contacts", "#2c3e50",
+                                              "-"),
+                                             ("overlap_max", "deepest contact", "#e67e22",
+                                              "--"))),
+)
+#: The counts panel: column, legend text, line style, width.  Donors are drawn widest and
+#: underneath, so a recipient curve equal to theirs leaves a red rim on each side.
+_COUNT_LINES = (("donor", "donors", "-", 3.0), ("recipient", "recipients", "--", 1.6),
+                ("transconjugant", "transconjugants", ":", 2.0))
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+
+def timeseries_figure(table: Mapping[str, np.ndarray], title: str = ""):
+    """The metrics time series (``MetricsRecorder.table()``) as a matplotlib Figure
+    of six panels against ``table["minutes"]``: living cells by role, Y, density,
+    alignment, velocity gradient and contact depth.  Legends sit above their panel,
+    outside the data.  No pyplot state is touched."""
+    from matplotlib.figure import Figure
 
     t = table["minutes"]
-    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5))
+    fig = Figure(figsize=(12, 7), layout="constrained")
+    axes = fig.subplots(2, 3)
     ax = axes[0, 0]
-    for role, colour in zip(("donor", "recipient", "transconjugant"), ROLE_COLOURS,
-                            strict=True):
-        ax.plot(t, table[role], color=colour, label=role)
-    ax.set_ylabel("cells")
-    ax.legend(fontsize=8)
-    panels = [(axes[0, 1], "Y", "Y = T/(R+T)"), (axes[0, 2], "density", "area fraction"),
-              (axes[1, 0], "order_cos", "mean |cos| to axis"),
-              (axes[1, 1], "velocity_gradient", "velocity gradient (1/min)"),
-              (axes[1, 2], "overlap_mean", "overlap / cell width")]
-    for ax, key, label in panels:
-        ax.plot(t, table[key], color="#2c3e50", label=key)
-        if key == "order_cos":
-            ax.plot(t, table["order_nematic"], color="#8e44ad", label="<cos 2θ>")
-            ax.legend(fontsize=8)
-        if key == "overlap_mean":
-            ax.plot(t, table["overlap_max"], color="#e67e22", label="max")
-            ax.legend(fontsize=8)
-        ax.set_ylabel(label)
-    for ax in axes[1]:
-        ax.set_xlabel("minutes")
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    for (key, label, style, width), colour in zip(_COUNT_LINES, ROLE_COLOURS, strict=True):
+        ax.plot(t, table[key], color=colour, linestyle=style, linewidth=width, label=label)
+    ax.set_ylabel("living cells")
+    _legend_above(ax)
+    for ax, (ylabel, lines) in zip(axes.flat[1:], TIMESERIES_PANELS, strict=True):
+        for key, label, colour, style in lines:
+            ax.plot(t, table[key], color=colour, linestyle=style, label=label)
+        if len(lines) > 1:
+            _legend_above(ax)
+        ax.set_ylabel(ylabel)
+    for ax in axes.flat:
+        ax.set_xlabel("time (min)")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def _legend_above(ax) -> None:
+    """A frameless one-row legend just above the axes (it covers no data)."""
+    ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3, fontsize=8, frameon=False,
+              borderaxespad=0.2, handlelength=2.6)
+
+
+def save_timeseries_png(table: Mapping[str, np.ndarray], path: str | Path,
+                        title: str = "") -> Path:
+    """Write :func:`timeseries_figure` to a PNG, atomically."""
+    fig = timeseries_figure(table, title)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
     return Path(path)

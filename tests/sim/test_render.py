@@ -240,3 +240,60 @@ def test_flow_arrows_skip_without_a_usable_field(plain):
     sim.physics.flow_field = Shear()
     render_rgb(sim, 64)
     assert sim.flow_field.calls == []
+
+
+# --- timeseries.png ------------------------------------------------------------------
+def _series(n=31):
+    """A metrics table whose donor and recipient counts are equal (as on ``plain``)."""
+    t = np.arange(n, dtype=float)
+    grow = 20 * 2 ** (t // 10)
+    table = {k: np.linspace(0, 1, n) for k in ("Y", "density", "order_cos", "order_nematic",
+                                               "velocity_gradient", "overlap_mean",
+                                               "overlap_max")}
+    return {"minutes": t, "donor": grow, "recipient": grow.copy(),
+            "transconjugant": np.zeros(n), **table}
+
+
+def test_timeseries_labels_time_axes_and_legends_in_words():
+    from conjugation_env.sim.render import timeseries_figure
+
+    fig = timeseries_figure(_series(), "plain, seed 0")
+    axes = fig.axes
+    assert len(axes) == 6
+    assert [ax.get_xlabel() for ax in axes] == ["time (min)"] * 6  # the top row too
+    ylabels = [ax.get_ylabel() for ax in axes]
+    assert ylabels[0] == "living cells"
+    assert "cell area / monitored area" in ylabels[2]  # not a bare "area fraction"
+    assert "cell widths" in ylabels[5]
+    legends = [t.get_text() for ax in axes if ax.get_legend()
+               for t in ax.get_legend().get_texts()]
+    assert legends == ["donors", "recipients", "transconjugants", "mean |cos θ|",
+                       "nematic ⟨cos 2θ⟩", "mean over contacts", "deepest contact"]
+    for raw in ("overlap_max", "overlap_mean", "order_cos", "order_nematic", "donor"):
+        assert raw not in legends
+
+
+def test_timeseries_equal_counts_stay_visible_and_legends_cover_no_data():
+    """Donors equal to recipients: the donor line is wider and drawn in another style, so
+    it shows on both sides of the recipient line; every legend lies above its panel."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from conjugation_env.sim.render import timeseries_figure
+
+    fig = timeseries_figure(_series())
+    donor, recipient, trans = fig.axes[0].get_lines()
+    assert np.array_equal(donor.get_ydata(), recipient.get_ydata())
+    assert donor.get_linewidth() > recipient.get_linewidth() + 1
+    assert len({donor.get_linestyle(), recipient.get_linestyle(), trans.get_linestyle()}) == 3
+    FigureCanvasAgg(fig).draw()
+    for ax in fig.axes:
+        if ax.get_legend() is not None:
+            assert ax.get_legend().get_window_extent().y0 >= ax.get_window_extent().y1 - 1
+
+
+def test_timeseries_png_is_written(tmp_path):
+    from conjugation_env.sim.render import save_timeseries_png
+
+    path = save_timeseries_png(_series(), tmp_path / "timeseries.png", "t")
+    assert iio.imread(path).shape[:2] == (700, 1200)
+    assert not list(tmp_path.glob("*.tmp"))
