@@ -3,7 +3,17 @@
 Columns (one row per sample):
 
 ``minutes``, ``iteration``
-    Simulated time.
+    When.  In a :class:`MetricsRecorder`'s rows (the ``metrics.csv`` of
+    ``conjugation-env run``), ``minutes`` is the time on the sampling grid the
+    sample stands for, k * ``metrics_interval`` (0, 1, 2, ... at the default
+    1), and ``iteration`` the iteration after which it was taken: the first at
+    or after that time, ``ceil(t * iterations_per_minute)``
+    (:func:`conjugation_env.runs.sample_iteration`; 0, 5, 9, 14, ... at the
+    default 4.5 iterations per minute), so the state is up to one iteration
+    later than ``minutes``; its own time is ``iteration /
+    iterations_per_minute``.  A last sample off the grid (a run that ends
+    between two grid times) gives that own time.  :func:`sample_metrics` alone
+    gives the simulator's own time.
 ``total``, ``donor``, ``recipient``, ``transconjugant``, ``strain_<name>``
     Living cells.
 ``Y``
@@ -204,6 +214,8 @@ class MetricsRecorder:
     at_end=True)``: it samples after the first iteration at or after each
     multiple of the interval (with 4.5 iterations per minute, a 1-minute
     interval samples at iterations 0, 5, 9, 14, ...) and after the last one.
+    Each row's ``minutes`` is the grid time it stands for (0, 1, 2, 3, ...;
+    :meth:`grid_minutes`), its ``iteration`` the iteration it was taken after.
     """
 
     def __init__(self, sim: Simulator, interval: float | None = None) -> None:
@@ -228,9 +240,23 @@ class MetricsRecorder:
         """Sample now (and remember the centres for the next velocity gradient)."""
         sim = self.sim
         row = sample_metrics(sim, self._previous)
+        row["minutes"] = self.grid_minutes(sim.iteration)
         self.rows.append(row)
         self._previous = tracked_positions(sim)
         return row
+
+    def grid_minutes(self, iteration: int) -> float:
+        """The grid time k * ``interval`` whose sample is taken after ``iteration``
+        (the latest such time, when an interval is shorter than an iteration), or
+        the iteration's own time if no grid time's sample falls on it."""
+        from ..runs import sample_iteration  # the run service's sampling rule
+
+        params = self.sim.params
+        per = self.interval * params.iterations_per_minute  # iterations per interval
+        grid = round(math.floor(iteration / per + 1e-9) * self.interval, 9)
+        if sample_iteration(params, grid) == iteration:
+            return grid
+        return iteration / params.iterations_per_minute
 
     def table(self) -> dict[str, np.ndarray]:
         """The samples as columns."""
@@ -272,6 +298,8 @@ class MetricsRecorder:
     def load_state(self, state: Mapping[str, Any]) -> None:
         """Continue from :meth:`state` output (e.g. a snapshot's extra data)."""
         self.rows = [dict(r) for r in state.get("rows", [])]
+        for r in self.rows:  # older snapshots hold the simulator's own time
+            r["minutes"] = self.grid_minutes(int(r["iteration"]))
         prev = state.get("previous")
         self._previous = None if prev is None else Positions(
             np.asarray(prev["ids"], dtype=np.int64),

@@ -164,3 +164,37 @@ def test_strain_name_with_a_comma_round_trips(tmp_path):
     rec = _record(sim, 5, interval=0.5)
     _, cols = read_metrics_csv(rec.to_csv(tmp_path / "m.csv"))
     assert np.array_equal(cols["strain_E. coli, K-12"], rec.table()["strain_E. coli, K-12"])
+
+
+def test_csv_minutes_are_the_grid_and_iteration_is_when_the_sample_was_taken(tmp_path):
+    """metrics.csv: ``minutes`` 0, 1, 2, ... (not 1.111, 3.111, ...), ``iteration``
+    the first iteration at or after each, ceil(4.5 t); a last sample between two grid
+    times (the run ends at iteration 47, 10.44 min) gives its own time."""
+    sim = _plain()
+    rec = MetricsRecorder(sim)
+    run(sim, [Observer(lambda _: rec.sample_once(), minutes=rec.interval, at_end=True)],
+        until=47)
+    _, cols = read_metrics_csv(rec.to_csv(tmp_path / "metrics.csv"))
+    assert cols["minutes"].tolist() == [*range(11), 47 / 4.5]
+    assert cols["iteration"].tolist() == [0, 5, 9, 14, 18, 23, 27, 32, 36, 41, 45, 47]
+    assert (tmp_path / "metrics.csv").read_text().splitlines()[-11].startswith("1.0,5,")
+
+
+@pytest.mark.parametrize("interval", [0.1, 2.0, 3.7])
+def test_grid_minutes_of_other_intervals(interval):
+    sim = _plain()
+    rec = _record(sim, 60, interval)
+    per = interval * sim.params.iterations_per_minute
+    for r in rec.rows:
+        k = round(r["minutes"] / interval)
+        assert r["minutes"] == pytest.approx(k * interval, abs=1e-9)
+        assert r["iteration"] == math.ceil(k * per - 1e-9)  # the sampling rule
+
+
+def test_resumed_rows_of_an_older_snapshot_get_grid_minutes():
+    """Rows saved with the simulator's own time (before the grid column) are rewritten."""
+    sim = _plain()
+    rec = MetricsRecorder(sim)
+    rec.load_state({"rows": [{"minutes": 5 / 4.5, "iteration": 5, "total": 40},
+                             {"minutes": 14 / 4.5, "iteration": 14, "total": 40}]})
+    assert [r["minutes"] for r in rec.rows] == [1.0, 3.0]
