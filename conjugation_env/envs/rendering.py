@@ -2,7 +2,8 @@
 
 ``"rgb_array"``: ``(H, W, 3)`` uint8 frames from
 :func:`conjugation_env.sim.render.render_rgb` (``render_width`` pixels wide, even
-sizes, time and counts written in the corner, flow arrows in flow scenes).
+sizes, time and counts written in the corner, flow arrows in flow scenes; cells
+in role or strain colours by ``colours``, see :data:`COLOUR_MODES`).
 ``"human"``: the same frame in a matplotlib window, refreshed by
 :meth:`Renderer.refresh` (no window with a non-interactive backend such as Agg).
 matplotlib is imported only when a frame is drawn.
@@ -16,11 +17,12 @@ import numpy as np
 from gymnasium import logger
 
 from ..checks import integer
+from ..sim.render import COLOUR_MODES, check_colours
 
 if TYPE_CHECKING:
     from ..sim.simulator import Simulator
 
-__all__ = ["Renderer", "RENDER_MODES", "RENDER_FPS", "RENDER_WIDTH"]
+__all__ = ["Renderer", "RENDER_MODES", "RENDER_FPS", "RENDER_WIDTH", "COLOUR_MODES"]
 
 #: Accepted ``render_mode`` values (besides None).
 RENDER_MODES = ("rgb_array", "human")
@@ -33,10 +35,12 @@ _NON_INTERACTIVE = {"agg", "cairo", "pdf", "pgf", "ps", "svg", "template"}
 
 class Renderer:
     """An env's frames: ``render_mode`` None, ``"rgb_array"`` or ``"human"``;
-    ``render_width`` in pixels (even, in [16, 2000]); the height follows the domain."""
+    ``render_width`` in pixels (even, in [16, 2000]); the height follows the domain;
+    ``colours`` ``"auto"``, ``"role"`` or ``"strain"`` (cells in their role or strain
+    colour, :func:`conjugation_env.sim.render.draw_colony`)."""
 
     def __init__(self, render_mode: str | None, render_width: int = RENDER_WIDTH,
-                 fps: int = RENDER_FPS) -> None:
+                 fps: int = RENDER_FPS, colours: str = "auto") -> None:
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode={render_mode!r}: expected None or one of "
                              f"{list(RENDER_MODES)}")
@@ -46,6 +50,7 @@ class Renderer:
             raise ValueError(f"render_width={render_width!r}: expected an even number of "
                              "pixels (video encoders need even sizes)")
         self.fps = fps
+        self.colours = check_colours(colours, "render_colours")
         self._figure: Any = None
         self._image: Any = None
 
@@ -75,7 +80,7 @@ class Renderer:
         aspect = float(sim.scene.height) / float(sim.scene.width)
         height = max(16, 2 * round(self.render_width * aspect / 2))
         return render_rgb(sim, self.render_width, height, label=True,
-                          flow_arrows=sim.flow_field is not None)
+                          flow_arrows=sim.flow_field is not None, colours=self.colours)
 
     def close(self) -> None:
         """Close the ``human`` window, if any (safe to call twice)."""

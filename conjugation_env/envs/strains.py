@@ -140,7 +140,11 @@ trajectories (``cache_info()`` counts hits and misses).  ``reset`` accepts
 ``"rgb_array"``: ``(H, W, 3)`` uint8 frames and ``"human"``: a matplotlib
 window, both ConjugationEnv's (:mod:`conjugation_env.envs.rendering`:
 :func:`conjugation_env.sim.render.render_rgb`, with time and counts, and flow
-arrows in flow scenes); ``metadata["render_fps"]`` 4.
+arrows in flow scenes); ``metadata["render_fps"]`` 4.  ``render_colours="strain"``
+draws every strain in its own colour (:data:`conjugation_env.sim.render.STRAIN_COLOURS`,
+plasmid carriers outlined in white), so the six strains of ``traps`` can be told
+apart; the default ``"auto"`` (as ``"role"`` in scenes with conjugation) draws
+donors red, recipients yellow and transconjugants green.
 """
 
 from __future__ import annotations
@@ -219,6 +223,9 @@ class StrainsParallelEnv(EngineSettings, ParallelEnv):
         ``None``, ``"rgb_array"`` or ``"human"``.
     render_width:
         Frame width in pixels (even, in [16, 2000]).
+    render_colours:
+        ``"auto"``, ``"role"`` or ``"strain"``: cells in their role or strain colour
+        (see the module docstring).
     """
 
     metadata = {"name": "strains_v0", "render_modes": list(RENDER_MODES),
@@ -232,7 +239,7 @@ class StrainsParallelEnv(EngineSettings, ParallelEnv):
                  grid_shape: int | tuple[int, int] = GRID_SHAPE, flat_obs: bool = False,
                  parameters: Mapping[str, Any] | None = None, cache_size: int = CACHE_SIZE,
                  initial_states: int | None = None, render_mode: str | None = None,
-                 render_width: int = RENDER_WIDTH) -> None:
+                 render_width: int = RENDER_WIDTH, render_colours: str = "auto") -> None:
         if reward_mode not in REWARD_MODES:
             raise ValueError(f"reward_mode={reward_mode!r}: expected one of "
                              f"{', '.join(repr(m) for m in REWARD_MODES)}")
@@ -246,7 +253,7 @@ class StrainsParallelEnv(EngineSettings, ParallelEnv):
             scene, parameters, decision_minutes=decision_minutes, start_minutes=start_minutes,
             end_minutes=end_minutes, cache_size=cache_size, initial_states=initial_states)
         self.grid_shape, self.flat_obs = check_grid_shape(grid_shape), bool(flat_obs)
-        self._renderer = Renderer(render_mode, render_width, RENDER_FPS)
+        self._renderer = Renderer(render_mode, render_width, RENDER_FPS, render_colours)
         self.render_mode = render_mode
         #: The generator that draws simulator seeds (None before the first reset).
         self.np_random: np.random.Generator | None = None

@@ -2,7 +2,11 @@
 
 Colours follow the paper: donors red, recipients yellow, transconjugants
 green; walls grey; pili as thin blue lines; in multi-strain scenes without
-conjugation, cells take their strain colour (``STRAIN_COLOURS``).  In a scene
+conjugation, cells take their strain colour (``STRAIN_COLOURS``).  ``colours``
+picks this explicitly (:data:`COLOUR_MODES`): ``"auto"`` as just said,
+``"role"`` always the role colours, ``"strain"`` always the strain colours,
+plasmid carriers then outlined in white in scenes with conjugation (so six
+strains, donors among them, can be told apart).  In a scene
 with an intracellular program, the fill of a cell shows program species 0 as green intensity (the
 paper's GFP reporter) and the role colour becomes the outline; plasmid-free
 cells are dark grey.  The GFP intensity is relative to a fixed scale so that
@@ -29,19 +33,26 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..checks import choice
 from .io import atomic_path
 
 if TYPE_CHECKING:
     from .simulator import Simulator
 
-__all__ = ["ROLE_COLOURS", "BACKGROUND", "capsule_polygons", "resolve_gfp_scale", "draw_colony",
-           "draw_flow_arrows", "render_rgb", "MovieWriter", "save_colony_png",
-           "save_timeseries_png", "timeseries_figure", "TIMESERIES_PANELS"]
+__all__ = ["ROLE_COLOURS", "STRAIN_COLOURS", "COLOUR_MODES", "BACKGROUND", "capsule_polygons",
+           "resolve_gfp_scale", "check_colours", "draw_colony", "draw_flow_arrows", "render_rgb",
+           "MovieWriter", "save_colony_png", "save_timeseries_png", "timeseries_figure",
+           "TIMESERIES_PANELS"]
 
 ROLE_COLOURS = ("#c0392b", "#f1c40f", "#27ae60")  # donor, recipient, transconjugant
-#: Strain colours, for multi-strain scenes without conjugation (the paper's Fig. 4:
-#: purple, yellow, blue, ...).
-STRAIN_COLOURS = ("#8e44ad", "#f1c40f", "#3498db", "#e67e22", "#1abc9c", "#e84393")
+#: Strain colours, by strain index (repeating after ten): the paper's Fig. 4 (purple,
+#: yellow, blue, ...), then four of matplotlib's tab10 palette.
+STRAIN_COLOURS = ("#8e44ad", "#f1c40f", "#3498db", "#e67e22", "#1abc9c", "#e84393",
+                  "#d62728", "#2ca02c", "#8c564b", "#bcbd22")
+#: Accepted ``colours`` modes of :func:`draw_colony` and :func:`render_rgb`.
+COLOUR_MODES = ("auto", "role", "strain")
+#: Outline of a plasmid carrier in strain colours.
+CARRIER_EDGE = "#ffffff"
 BACKGROUND = "#101418"
 WALL_COLOUR = "#9aa0a6"
 PILUS_COLOUR = "#3498db"
@@ -135,16 +146,37 @@ def draw_flow_arrows(sim: Simulator, ax, grid: int = 16) -> bool:
     return True
 
 
+def check_colours(colours: str, name: str = "colours") -> str:
+    """``colours`` if it is one of :data:`COLOUR_MODES`, else a ValueError naming
+    ``name`` and the modes."""
+    return choice(name, colours, COLOUR_MODES)
+
+
+def _cell_colours(sim: Simulator, colours: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """Each cell's colour (role or strain, by ``colours``) and, for strain colours in a
+    scene with conjugation, whether it carries the plasmid (else None)."""
+    cells, scene = sim.cells, sim.scene
+    conjugation = "conjugation" in sim.effects
+    by_strain = colours == "strain" or (colours == "auto" and not conjugation
+                                        and len(scene.strains) > 1)
+    if not by_strain:
+        return np.array(ROLE_COLOURS)[cells.role], None
+    palette = np.array(STRAIN_COLOURS)
+    return palette[cells.strain % len(palette)], (cells.plasmid if conjugation else None)
+
+
 def draw_colony(sim: Simulator, ax, flow_arrows: bool = False,
-                gfp_scale: float | None = None) -> None:
+                gfp_scale: float | None = None, colours: str = "auto") -> None:
     """Draw the walls, cells and pili of ``sim`` on a matplotlib axis.
 
     ``flow_arrows``: also draw the fluid velocity (see :func:`draw_flow_arrows`).
     ``gfp_scale``: program species 0 level shown at full green (see :func:`resolve_gfp_scale`).
+    ``colours``: ``"auto"``, ``"role"`` or ``"strain"`` (see the module docstring).
     """
     from matplotlib.collections import LineCollection, PolyCollection
     from matplotlib.patches import Circle
 
+    check_colours(colours)
     scene, p, cells = sim.scene, sim.params, sim.cells
     ax.set_facecolor(BACKGROUND)
     if scene.walls:  # walls as the rounded segments the physics sees, in data units
@@ -163,14 +195,16 @@ def draw_colony(sim: Simulator, ax, flow_arrows: bool = False,
         xy = sim.world.positions()
         half = 0.5 * (p.length + cells.elongation) - p.width
         polys = capsule_polygons(xy, sim.world.angles(), half.astype(float), p.width)
-        colours = np.array(ROLE_COLOURS)[cells.role]
-        if "conjugation" not in sim.effects and len(scene.strains) > 1:
-            colours = np.array(STRAIN_COLOURS)[cells.strain % len(STRAIN_COLOURS)]
+        fill, carrier = _cell_colours(sim, colours)
         if sim.program is not None and cells.n_species:  # species 0 as GFP, role as outline
             ax.add_collection(PolyCollection(polys, facecolors=_faces(sim, gfp_scale),
-                                             edgecolors=colours, linewidths=0.8))
+                                             edgecolors=fill, linewidths=0.8))
+        elif carrier is not None:  # strain fill, carriers outlined
+            ax.add_collection(PolyCollection(
+                polys, facecolors=fill, edgecolors=np.where(carrier, CARRIER_EDGE, "#202020"),
+                linewidths=np.where(carrier, 1.0, 0.3)))
         else:
-            ax.add_collection(PolyCollection(polys, facecolors=colours,
+            ax.add_collection(PolyCollection(polys, facecolors=fill,
                                              edgecolors="#202020", linewidths=0.3))
         if len(sim.spring_cells):
             rows = sim.row_of_id[sim.spring_cells]
@@ -217,7 +251,8 @@ def _frame_size(sim: Simulator, width_px: int | None, height_px: int | None,
 
 def render_rgb(sim: Simulator, width_px: int | None = 640, height_px: int | None = None, *,
                flow_arrows: bool = False, gfp_scale: float | None = None,
-               label: bool | str = False, max_pixels: int = MAX_PIXELS) -> np.ndarray:
+               label: bool | str = False, max_pixels: int = MAX_PIXELS,
+               colours: str = "auto") -> np.ndarray:
     """The colony as an ``(H, W, 3)`` uint8 RGB array (e.g. a gym ``rgb_array`` frame).
 
     ``height_px`` ``None``: from ``width_px`` and the domain's aspect (and vice
@@ -225,6 +260,7 @@ def render_rgb(sim: Simulator, width_px: int | None = 640, height_px: int | None
     background.  ``label``: ``True`` writes time and counts in the top-left
     corner, a string writes that.  Frames above ``max_pixels`` pixels are drawn
     smaller (aspect kept), so the returned shape may then be smaller than asked.
+    ``colours``: ``"auto"``, ``"role"`` or ``"strain"`` (see the module docstring).
     Uses a private Agg canvas (no pyplot state, nothing left open).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -234,7 +270,7 @@ def render_rgb(sim: Simulator, width_px: int | None = 640, height_px: int | None
     fig = Figure(figsize=(w / _DPI, h / _DPI), dpi=_DPI, facecolor=BACKGROUND)
     canvas = FigureCanvasAgg(fig)
     ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
-    draw_colony(sim, ax, flow_arrows=flow_arrows, gfp_scale=gfp_scale)
+    draw_colony(sim, ax, flow_arrows=flow_arrows, gfp_scale=gfp_scale, colours=colours)
     for spine in ax.spines.values():
         spine.set_visible(False)
     if label:
@@ -276,7 +312,8 @@ class MovieWriter:
     def __init__(self, path: str | Path, sim: Simulator | None = None, fps: float = 12.0,
                  width_px: int | None = 640, height_px: int | None = None, *,
                  flow_arrows: bool = False, gfp_scale: float | None = None,
-                 label: bool = True, max_pixels: int = MAX_PIXELS, loop: int = 0) -> None:
+                 label: bool = True, max_pixels: int = MAX_PIXELS, loop: int = 0,
+                 colours: str = "auto") -> None:
         self.path = Path(path)
         self.format = self.path.suffix.lower()
         if self.format not in self.FORMATS:
@@ -289,6 +326,7 @@ class MovieWriter:
             raise ValueError(f"fps={fps!r}: expected a number in (0, 120]")
         self.fps = rate
         self.flow_arrows = flow_arrows
+        self.colours = check_colours(colours)
         self.gfp_scale = gfp_scale
         self.label = label
         self.max_pixels = int(max_pixels)
@@ -345,7 +383,8 @@ class MovieWriter:
                 self.gfp_scale = resolve_gfp_scale(sim)  # latched: later frames compare to this one
         w, h = self.size
         frame = render_rgb(sim, w, h, flow_arrows=self.flow_arrows, gfp_scale=self.gfp_scale,
-                           label=self.label, max_pixels=max(self.max_pixels, w * h))
+                           label=self.label, max_pixels=max(self.max_pixels, w * h),
+                           colours=self.colours)
         if self.format == ".gif":
             self._writer.write(frame, is_batch=False, duration=round(1000.0 / self.fps),
                                loop=self.loop)
@@ -424,11 +463,13 @@ class _FfmpegWriter:
 
 
 def save_colony_png(sim: Simulator, path: str | Path, title: str | None = None, *,
-                    flow_arrows: bool = False, gfp_scale: float | None = None) -> Path:
-    """Write a PNG of the colony (donors red, recipients yellow, transconjugants green)."""
+                    flow_arrows: bool = False, gfp_scale: float | None = None,
+                    colours: str = "auto") -> Path:
+    """Write a PNG of the colony (donors red, recipients yellow, transconjugants green;
+    ``colours`` as in :func:`draw_colony`)."""
     plt, fig = _figure(sim.scene.width, sim.scene.height)
     ax = fig.add_subplot(1, 1, 1)
-    draw_colony(sim, ax, flow_arrows=flow_arrows, gfp_scale=gfp_scale)
+    draw_colony(sim, ax, flow_arrows=flow_arrows, gfp_scale=gfp_scale, colours=colours)
     ax.set_title(title or _label(sim), fontsize=9)
     fig.tight_layout()
     with atomic_path(path) as tmp:

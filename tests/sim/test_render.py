@@ -297,3 +297,36 @@ def test_timeseries_png_is_written(tmp_path):
     path = save_timeseries_png(_series(), tmp_path / "timeseries.png", "t")
     assert iio.imread(path).shape[:2] == (700, 1200)
     assert not list(tmp_path.glob("*.tmp"))
+
+
+# --- strain colours ------------------------------------------------------------------
+def _two_strains():
+    """A donor of strain 0 (left) and a recipient of strain 1 (right), with conjugation."""
+    sim = make_sim(["conjugation"], width=200, height=100, populations=[
+        {"strain": "a", "role": "donor", "count": 0, "region": [0, 0, 200, 100]},
+        {"strain": "b", "role": "recipient", "count": 0, "region": [0, 0, 200, 100]}])
+    sim.add_cell(50, 50, 0.0, DONOR, strain=0)
+    sim.add_cell(150, 50, 0.0, RECIPIENT, strain=1)
+    return sim
+
+
+def _white(img):
+    return (img.astype(int).min(axis=-1) > 220)
+
+
+def test_strain_colours_fill_by_strain_and_outline_carriers():
+    sim = _two_strains()
+    roles = render_rgb(sim, 400)
+    strains = render_rgb(sim, 400, colours="strain")
+    left, right = slice(0, 200), slice(200, 400)
+    assert _red(roles[:, left]).sum() > 100 and _yellow(roles[:, right]).sum() > 100
+    purple = (strains[..., 0] > 120) & (strains[..., 1] < 90) & (strains[..., 2] > 150)
+    assert purple[:, left].sum() > 100 and not _red(strains).any()  # strain 0: purple
+    assert _white(strains[:, left]).sum() > 20  # the donor (a carrier) is outlined white
+    assert not _white(strains[:, right]).any() and not _white(roles).any()
+
+
+def test_unknown_colours_mode_is_refused():
+    with pytest.raises(ValueError, match=r"colours='rainbow': expected one of 'auto', 'role', "
+                                         r"'strain'"):
+        render_rgb(_two_strains(), 64, colours="rainbow")
