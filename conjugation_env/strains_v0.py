@@ -15,10 +15,15 @@ dead-strain handling, is :class:`conjugation_env.envs.strains.StrainsParallelEnv
     from conjugation_env import strains_v0
 
     env = strains_v0.parallel_env(flat_obs=True, reward_mode="competitive")
-    env = strains_v0.black_death(env)                 # or ss.black_death_v3 once fixed
-    vec = ss.pettingzoo_env_to_vec_env_v1(env)        # one env slot per agent
-    vec = ss.concat_vec_envs_v1(vec, 4, num_cpus=0, base_class="stable_baselines3")
+    vec = strains_v0.sb3_vec_env(env, 4)              # black_death, one slot per agent, 4 copies
     model = PPO("MlpPolicy", vec).learn(100_000)      # one policy for every strain
+
+:func:`sb3_vec_env` is SuperSuit's ``concat_vec_envs_v1(pettingzoo_env_to_vec_env_v1(
+black_death(env)), n, base_class="stable_baselines3")`` with one repair: SuperSuit's
+concatenated vector env has no ``get_attr`` (gymnasium 1 dropped it from
+``VectorEnv``), so every SB3 wrapper put around it (``VecMonitor``,
+``VecNormalize``) warned "The `render_mode` attribute is not defined" and set the
+render mode to None.
 
 Do not pass ``seed=`` to PPO: it calls the vector env's ``seed()``, which
 SuperSuit's lacks; seed with ``stable_baselines3.common.utils.set_random_seed``
@@ -28,6 +33,7 @@ generator).
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 from pettingzoo import ParallelEnv
@@ -37,7 +43,7 @@ from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 from .envs.strains import AGENT_SCALAR_NAMES, GRID_CHANNELS, REWARD_MODES, StrainsParallelEnv
 
 __all__ = ["StrainsParallelEnv", "REWARD_MODES", "AGENT_SCALAR_NAMES", "GRID_CHANNELS",
-           "parallel_env", "raw_env", "env", "black_death"]
+           "parallel_env", "raw_env", "env", "black_death", "sb3_vec_env"]
 
 
 # ==========================================================================
@@ -91,3 +97,33 @@ def black_death(par_env: ParallelEnv) -> ParallelEnv:
     if _supersuit_black_death is None:
         raise ImportError("black_death needs SuperSuit: pip install supersuit")
     return _BlackDeath(par_env)
+
+
+def sb3_vec_env(par_env: ParallelEnv, n_envs: int = 1):
+    """The Stable-Baselines3 vector env of parameter sharing over ``par_env``'s agents:
+    :func:`black_death`, one slot per agent (SuperSuit's
+    ``pettingzoo_env_to_vec_env_v1``), ``n_envs`` copies concatenated in this process.
+
+    Its ``get_attr(name)`` reads the attribute of SuperSuit's concatenated env, one
+    value per slot (SuperSuit 3.11 forwards to a ``get_attr`` that env does not
+    have, so SB3's wrappers saw no ``render_mode``).  Needs SuperSuit and SB3.
+    """
+    import supersuit as ss
+
+    vec = ss.pettingzoo_env_to_vec_env_v1(black_death(par_env))
+    return _sb3_wrapper()(ss.concat_vec_envs_v1(vec, n_envs, num_cpus=0,
+                                                base_class="gymnasium"))
+
+
+@functools.cache
+def _sb3_wrapper() -> type:
+    """SuperSuit's SB3 wrapper with a working ``get_attr`` (imported on first use)."""
+    from supersuit.vector.sb3_vector_wrapper import SB3VecEnvWrapper
+
+    class SB3VecEnv(SB3VecEnvWrapper):
+        """SuperSuit's SB3 vector env, ``get_attr`` read from the concatenated env."""
+
+        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+            return [getattr(self.venv, attr_name)] * len(self._get_indices(indices))
+
+    return SB3VecEnv
