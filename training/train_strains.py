@@ -64,16 +64,13 @@ def _parallel_env(env_kwargs: dict[str, Any]):
 
 
 def _vec_env(env_kwargs: dict[str, Any], n_envs: int, seed: int):
-    import supersuit as ss
     from stable_baselines3.common.vec_env import VecMonitor
 
     from conjugation_env import strains_v0
 
     par = _parallel_env(env_kwargs)
     par.reset(seed=seed)  # SuperSuit's vector env has no seed(): seed the env's generator here
-    vec = ss.pettingzoo_env_to_vec_env_v1(strains_v0.black_death(par))
-    vec = ss.concat_vec_envs_v1(vec, n_envs, num_cpus=0, base_class="stable_baselines3")
-    return VecMonitor(vec)
+    return VecMonitor(strains_v0.sb3_vec_env(par, n_envs))
 
 
 def evaluate_strains(model_path: str | Path, *, episodes: int = 15, seed_base: int = 10_000,
