@@ -12,15 +12,18 @@ action modes.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
+from conjugation_env.checks import number
 from conjugation_env.envs.observation import ObservationLayout
 
-__all__ = ["Policy", "UntouchedPolicy", "ConstantPolicy", "SchedulePolicy", "RandomPolicy",
-           "HeuristicPolicy", "isolation_index", "episode_rng", "PAPER_MIX_MINUTES"]
+__all__ = ["Policy", "UntouchedPolicy", "ConstantPolicy", "SchedulePolicy", "FlowSchedulePolicy",
+           "RandomPolicy", "HeuristicPolicy", "isolation_index", "episode_rng",
+           "PAPER_MIX_MINUTES"]
 
 #: The paper's mixing time (Fig. 5): mix once at 420 min, read Y at 560 min.
 PAPER_MIX_MINUTES = 420.0
@@ -154,6 +157,44 @@ class SchedulePolicy(Policy):
         minutes = float(info["minutes"])
         mix = self.wants_mix(minutes) if self.controls_mix else False
         return self.encode(self.flow_at(minutes) if self.controls_flow else None, mix=mix)
+
+
+class FlowSchedulePolicy(SchedulePolicy):
+    """An open-loop, piecewise-constant flow: never mix; ``flows[0]`` from the start,
+    then ``flows[i]`` from ``switch_minutes[i - 1]`` simulated minutes on.
+
+    Flows in lattice units/min, each from 0 to ``max_flow``; switch times
+    strictly increasing, > 0.  ``make_agent("flow-schedule:0,340,150", env)``
+    holds u = 0 until 340 min, then 150.  Needs an action mode that controls the
+    flow.  The tuned baseline ``tuned-flow-schedule`` picks one of these on
+    training seeds (:mod:`agents.tuning`).
+    """
+
+    name = "flow-schedule"
+
+    def __init__(self, env: Any, flows: Sequence[float] = (),
+                 switch_minutes: Sequence[float] = ()) -> None:
+        super().__init__(env, mix_minutes=math.inf)
+        if not self.controls_flow:
+            raise ValueError(f"flow-schedule: action mode {self.action_mode!r} does not "
+                             "control the flow (use Flow-v0, or action_mode 'flow')")
+        flows = [number(f"flows[{i}]", u, lo=0.0, hi=self.max_flow,
+                        unit="lattice units per minute, from 0 to max_flow",
+                        context="flow-schedule")
+                 for i, u in enumerate(flows)]
+        times = [number(f"switch_minutes[{i}]", t, lo=0.0, lo_open=True,
+                        unit="simulated minutes", context="flow-schedule")
+                 for i, t in enumerate(switch_minutes)]
+        if not flows or len(times) != len(flows) - 1:
+            raise ValueError(f"flow-schedule: {len(flows)} flow(s) and {len(times)} switch "
+                             "time(s): expected one flow more than switch times (U0,T1,U1,...)")
+        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+            raise ValueError(f"switch_minutes={times}: expected strictly increasing times")
+        self.flow_schedule = list(zip([0.0, *times], flows, strict=True))
+        self.flows, self.switch_minutes = flows, times
+
+    def act(self, observation: Any, info: Mapping[str, Any]) -> Any:
+        return self.encode(self.flow_at(float(info["minutes"])), mix=False)
 
 
 def episode_rng(policy_seed: int | None, episode_seed: int) -> np.random.Generator:

@@ -6,12 +6,14 @@ from typing import Any
 
 from .baselines import (
     ConstantPolicy,
+    FlowSchedulePolicy,
     HeuristicPolicy,
     RandomPolicy,
     SchedulePolicy,
     UntouchedPolicy,
 )
 from .sb3 import ALGOS, SB3Policy
+from .tuning import TUNED_AGENTS, tuned_agent
 
 __all__ = ["make_agent", "BASELINES"]
 
@@ -21,16 +23,35 @@ BASELINES = {"untouched": UntouchedPolicy, "constant": ConstantPolicy,
 NUMBER_ARGS = {"constant": "flow", "schedule": "mix_minutes"}
 
 
+def _flow_schedule(name: str, env: Any, spec: str, **kw: Any) -> FlowSchedulePolicy:
+    """``flow-schedule:U0,T1,U1,...``: flow U0 from the start, U1 from T1 minutes on, ..."""
+    try:
+        values = [float(v) for v in spec.split(",")]
+    except ValueError:
+        values = []
+    if len(values) % 2 != 1:
+        raise ValueError(f"agent {name!r}: expected flow-schedule:U0,T1,U1,... (flows in "
+                         "lattice units/min, switch times in simulated minutes)")
+    return FlowSchedulePolicy(env, flows=values[0::2], switch_minutes=values[1::2], **kw)
+
+
 def make_agent(name: str, env: Any, **kw: Any):
     """A policy for ``env``: a baseline name, ``"constant:U"`` (hold flow U,
     lattice units/min), ``"schedule:M"`` (mix once at M minutes),
+    ``"flow-schedule:U0,T1,U1,..."`` (piecewise-constant flow), a tuned baseline
+    (``"tuned-schedule"``, ``"tuned-constant"``, ``"tuned-flow-schedule"``: the
+    protocol cached by :mod:`training.tune`, :func:`agents.tuning.tuned_agent`),
     ``"ppo:PATH"`` / ``"dqn:PATH"`` / ``"sac:PATH"`` for a saved SB3 model, or
     ``"rllib:PATH"`` for an RLlib checkpoint (:class:`agents.rllib.RLlibPolicy`;
     both pickle: trusted files only).  ``kw`` go to the policy's constructor
     (e.g. ``seed=`` for random, ``mix_threshold=``)."""
     if name in BASELINES:
         return BASELINES[name](env, **kw)
+    if name in TUNED_AGENTS and name != "tuned-effort":
+        return tuned_agent(name, env, **kw)
     algo, sep, path = name.partition(":")
+    if sep and algo == "flow-schedule":
+        return _flow_schedule(name, env, path, **kw)
     if sep and algo in NUMBER_ARGS:
         try:
             value = float(path)
@@ -45,5 +66,6 @@ def make_agent(name: str, env: Any, **kw: Any):
     if sep and algo.lower() in ALGOS and path:
         return SB3Policy(path, algo=algo, env=env, **kw)
     raise ValueError(f"unknown agent {name!r}: expected one of {', '.join(BASELINES)}, "
-                     f"{', '.join(f'{k}:NUMBER' for k in NUMBER_ARGS)}, "
+                     f"{', '.join(f'{k}:NUMBER' for k in NUMBER_ARGS)}, flow-schedule:U0,T1,U1, "
+                     "tuned-schedule, tuned-constant, tuned-flow-schedule, "
                      f"ALGO:PATH with ALGO in {', '.join(ALGOS)}, or rllib:PATH")

@@ -4,15 +4,20 @@ Every policy has ``act(agent, observation, info) -> action`` (an action of
 ``env.action_space(agent)``) and ``reset(seed=None)``.
 ``make_strain_agent(name, par_env)`` builds one by name:
 
-=============== ==========================================================
-name            policy
-=============== ==========================================================
-``untouched``   the model itself: every strain at effort 1, growth 1
-``random``      uniform random actions per agent (seeded: ``seed=``)
-``ppo:PATH``    one SB3 model shared by every agent (``training/train_strains.py``;
-                also ``a2c:PATH``, ...): needs ``flat_obs=True``
-``rllib:PATH``  an RLlib checkpoint (``training/rllib_train.py``, module ``shared``)
-=============== ==========================================================
+====================== ===================================================
+name                   policy
+====================== ===================================================
+``untouched``          the model itself: every strain at effort 1, growth 1
+``constant-effort:E``  every strain at effort E (0 to ``max_effort``), growth 1
+``tuned-effort``       the ``constant-effort:E`` with the best mean return on
+                       training seeds (:mod:`agents.tuning`, :mod:`training.tune`)
+``random``             uniform random actions per agent (seeded: ``seed=``)
+``ppo:PATH``           one SB3 model shared by every agent
+                       (``training/train_strains.py``; also ``a2c:PATH``, ...):
+                       needs ``flat_obs=True``
+``rllib:PATH``         an RLlib checkpoint (``training/rllib_train.py``, module
+                       ``shared``)
+====================== ===================================================
 
 Model files are loaded with pickle inside SB3 / RLlib: trusted files only.
 """
@@ -25,12 +30,13 @@ from typing import Any
 
 import numpy as np
 
+from conjugation_env.checks import number
 from conjugation_env.envs.observation import ObservationLayout
 
 from .baselines import episode_rng
 
-__all__ = ["StrainPolicy", "ModelStrainPolicy", "RandomStrainPolicy", "SharedSB3StrainPolicy",
-           "RLlibStrainPolicy", "make_strain_agent", "STRAIN_BASELINES"]
+__all__ = ["StrainPolicy", "ModelStrainPolicy", "ConstantEffortPolicy", "RandomStrainPolicy",
+           "SharedSB3StrainPolicy", "RLlibStrainPolicy", "make_strain_agent", "STRAIN_BASELINES"]
 
 
 class StrainPolicy:
@@ -56,6 +62,25 @@ class ModelStrainPolicy(StrainPolicy):
     def act(self, agent: str, observation: Any, info: Mapping[str, Any]) -> np.ndarray:
         max_effort = float(self.env.max_effort)
         return np.array([2.0 / max_effort - 1.0, 1.0], dtype=np.float32)
+
+
+class ConstantEffortPolicy(StrainPolicy):
+    """Every strain at conjugation effort ``effort`` (0 to the env's ``max_effort``) and
+    growth 1, all episode: ``constant-effort:1`` is the model itself.  The best
+    constant effort on training seeds (``tuned-effort``) is the baseline a strain
+    policy must beat under the burden-charged cooperative reward."""
+
+    name = "constant-effort"
+
+    def __init__(self, par_env: Any, effort: float = 1.0) -> None:
+        super().__init__(par_env)
+        max_effort = float(par_env.max_effort)
+        self.effort = number("effort", effort, lo=0.0, hi=max_effort,
+                             unit="conjugation effort, from 0 to max_effort")
+        self._action = np.array([2.0 * self.effort / max_effort - 1.0, 1.0], dtype=np.float32)
+
+    def act(self, agent: str, observation: Any, info: Mapping[str, Any]) -> np.ndarray:
+        return self._action.copy()
 
 
 class RandomStrainPolicy(StrainPolicy):
@@ -120,14 +145,25 @@ STRAIN_BASELINES = {"untouched": ModelStrainPolicy, "random": RandomStrainPolicy
 def make_strain_agent(name: str, par_env: Any, **kw: Any) -> StrainPolicy:
     """A strain policy by name (see the module docstring)."""
     from .sb3 import ALGOS
+    from .tuning import tuned_agent
 
     if name in STRAIN_BASELINES:
         return STRAIN_BASELINES[name](par_env, **kw)
+    if name == "tuned-effort":
+        return tuned_agent(name, par_env, **kw)
     algo, sep, path = name.partition(":")
+    if sep and algo == "constant-effort":
+        try:
+            effort = float(path)
+        except ValueError:
+            raise ValueError(f"strain agent {name!r}: expected constant-effort:NUMBER (the "
+                             "conjugation effort)") from None
+        return ConstantEffortPolicy(par_env, effort, **kw)
     if sep and path and algo.lower() == "rllib":
         return RLlibStrainPolicy(par_env, path, **kw)
     if sep and path and algo.lower() in ALGOS:
         return SharedSB3StrainPolicy(par_env, path, algo=algo.lower(), **kw)
     raise ValueError(f"unknown strain agent {name!r}: expected one of "
-                     f"{', '.join(STRAIN_BASELINES)}, ALGO:PATH with ALGO in "
+                     f"{', '.join(STRAIN_BASELINES)}, constant-effort:E, tuned-effort, "
+                     "ALGO:PATH with ALGO in "
                      f"{', '.join(ALGOS)}, or rllib:PATH")

@@ -22,7 +22,7 @@ episodes, zero variance, every difference zero).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -117,28 +117,38 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def markdown_table(summary: Sequence[dict[str, Any]]) -> str:
-    """The :func:`summarise` rows as a Markdown table."""
+def markdown_table(summary: Sequence[dict[str, Any]],
+                   labels: Mapping[str, str] | None = None) -> str:
+    """The :func:`summarise` rows as a Markdown table; ``labels`` (policy -> text)
+    names rows in place of the policy (e.g. ``tuned-schedule = schedule:220``,
+    ``oracle (upper bound)``)."""
+    labels = labels or {}
     head = ("| policy | n | final Y mean ± sd | 95 % CI | gain vs untouched | Welch p (>) "
             "| Mann-Whitney p (>) | return mean ± sd |")
     lines = [head, "|" + "---|" * 8]
     for s in summary:
         gain = _fmt(s["gain_Y"]) + (f" ({s['gain_pct']:+.1f} %)" if s["gain_pct"] is not None
                                     else "")
-        lines.append(f"| {s['policy']} | {s['n']} | {s['mean_Y']:.4f} ± {s['sd_Y']:.4f} "
+        name = labels.get(s["policy"], s["policy"])
+        lines.append(f"| {name} | {s['n']} | {s['mean_Y']:.4f} ± {s['sd_Y']:.4f} "
                      f"| [{s['ci95_low']:.4f}, {s['ci95_high']:.4f}] | {gain} "
                      f"| {_fmt(s['welch_p'])} | {_fmt(s['mannwhitney_p'])} "
                      f"| {s['mean_return']:.4f} ± {s['sd_return']:.4f} |")
     return "\n".join(lines) + "\n"
 
 
-def pairwise_table(pairs: Sequence[dict[str, Any]]) -> str:
-    """The :func:`pairwise` rows as a Markdown table."""
+def pairwise_table(pairs: Sequence[dict[str, Any]],
+                   labels: Mapping[str, str] | None = None) -> str:
+    """The :func:`pairwise` rows as a Markdown table (``labels`` as :func:`markdown_table`'s,
+    for policies and references alike)."""
+    labels = labels or {}
     head = ("| policy | vs | n | mean ΔY (paired) | 95 % CI | wins/ties/losses "
             "| paired t p (>) | Wilcoxon p (>) |")
     lines = [head, "|" + "---|" * 8]
     for s in pairs:
-        lines.append(f"| {s['policy']} | {s['reference']} | {s['n']} | {s['mean_diff']:+.4f} "
+        policy = labels.get(s["policy"], s["policy"])
+        ref = labels.get(s["reference"], s["reference"])
+        lines.append(f"| {policy} | {ref} | {s['n']} | {s['mean_diff']:+.4f} "
                      f"| [{s['ci95_low']:+.4f}, {s['ci95_high']:+.4f}] "
                      f"| {s['wins']}/{s['ties']}/{s['losses']} | {_fmt(s['paired_t_p'])} "
                      f"| {_fmt(s['wilcoxon_p'])} |")

@@ -52,6 +52,7 @@ import json
 import math
 import sys
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -70,7 +71,8 @@ from .comparison import (
     summarise,
 )
 
-__all__ = ["evaluate", "run_episodes", "run_episode", "episodes_for", "Episodes",
+__all__ = ["evaluate", "default_references", "run_episodes", "run_episode", "episodes_for",
+           "Episodes", "ORACLE",
            "GymEpisodes", "StrainEpisodes", "summarise", "pairwise", "EVAL_SEED_BASE",
            "REFERENCE", "STRAINS_IDS", "SUMMARY_COLUMNS", "PAIRWISE_COLUMNS", "EPISODE_COLUMNS"]
 
@@ -80,6 +82,11 @@ EPISODE_COLUMNS = ("policy", "episode", "seed", "sim_seed", "final_Y", "return",
                    "mixes", "mix_minutes")
 #: The ids under which ``evaluate`` takes the PettingZoo strains env.
 STRAINS_IDS = ("strains_v0", "conjugation_env/strains_v0")
+#: The policy name of the per-seed upper bound (``oracle`` or ``oracle:FAMILY``).
+ORACLE = "oracle"
+ORACLE_COLUMNS = ("oracle", "seed", "protocol", "final_Y", "return")
+#: Action mode -> the tuned baselines among the default references.
+DEFAULT_TUNED = {"mix": ("tuned-schedule",), "flow": ("tuned-constant", "tuned-flow-schedule")}
 
 
 class Episodes(Protocol):
@@ -208,21 +215,24 @@ def run_episode(episodes: Episodes, seed: int) -> dict[str, Any]:
 
 def run_episodes(env_id: str, policy: str, seeds: Sequence[int],
                  env_kwargs: dict[str, Any] | None = None, first_episode: int = 0,
+                 label: str | None = None,
                  on_episode: Callable[[str, int], Any] | None = None
                  ) -> list[dict[str, Any]]:
     """Run ``policy`` for one episode per env seed; one record per episode (columns
-    :data:`EPISODE_COLUMNS`, numbered from ``first_episode``).  An episode depends
-    only on its seed (``reset(seed=)`` of env and policy), so batches of seeds
-    can run anywhere.  ``on_episode(policy, 1)`` is called after each episode."""
+    :data:`EPISODE_COLUMNS`, numbered from ``first_episode``; ``policy`` is
+    ``label`` if given, e.g. ``tuned-schedule`` running ``schedule:220``).  An
+    episode depends only on its seed (``reset(seed=)`` of env and policy), so
+    batches of seeds can run anywhere.  ``on_episode(name, 1)`` is called after
+    each episode (``name``: the record's ``policy``)."""
     episodes = episodes_for(env_id, policy, env_kwargs)
     rows = []
     try:
         for i, seed in enumerate(seeds):
-            record = {"policy": policy, "episode": first_episode + i,
+            record = {"policy": label or policy, "episode": first_episode + i,
                       **run_episode(episodes, int(seed))}
             rows.append({k: record[k] for k in EPISODE_COLUMNS})
             if on_episode is not None:
-                on_episode(policy, 1)
+                on_episode(record["policy"], 1)
     finally:
         episodes.close()
     return rows
@@ -230,16 +240,21 @@ def run_episodes(env_id: str, policy: str, seeds: Sequence[int],
 
 def _run_batches(env_id: str, policies: Sequence[str], seeds: Sequence[int],
                  env_kwargs: dict[str, Any] | None, workers: int, backend: str,
-                 address: str | None, progress: Callable[[str, int], Any] | None = None
-                 ) -> list[dict[str, Any]]:
-    """Every policy on every seed, in (policy, episode) order.  ``progress(policy, n)``:
-    ``n`` more episodes of ``policy`` done (after each episode where the batches run in
-    this process, ``workers=1``; else after each batch)."""
+                 address: str | None, progress: Callable[[str, int], Any] | None = None,
+                 specs: Mapping[str, str] | None = None) -> list[dict[str, Any]]:
+    """Every policy on every seed, in (policy, episode) order; ``specs`` maps a
+    policy's name to the agent it runs (a tuned baseline to its protocol).
+    ``progress(policy, n)``: ``n`` more episodes of ``policy`` done (after each
+    episode where the batches run in this process, ``workers=1``; else after each
+    batch)."""
+    if not policies:
+        return []
+    specs = specs or {}
     per_policy = max(1, min(len(seeds), math.ceil(workers / len(policies))))
     size = math.ceil(len(seeds) / per_policy)
     here = progress is not None and backend == "process" and workers == 1
-    tasks = [{"env_id": env_id, "policy": p, "seeds": list(seeds[k:k + size]),
-              "env_kwargs": env_kwargs, "first_episode": k,
+    tasks = [{"env_id": env_id, "policy": specs.get(p, p), "seeds": list(seeds[k:k + size]),
+              "env_kwargs": env_kwargs, "first_episode": k, "label": p,
               **({"on_episode": progress} if here else {})}
              for p in policies for k in range(0, len(seeds), size)]
     parts: list[list[dict[str, Any]] | None] = [None] * len(tasks)
@@ -247,11 +262,11 @@ def _run_batches(env_id: str, policies: Sequence[str], seeds: Sequence[int],
                         address=address):
         if not oc.ok:
             t = tasks[oc.index]
-            raise RuntimeError(f"evaluate: policy {t['policy']!r} on seeds {t['seeds'][0]}.."
+            raise RuntimeError(f"evaluate: policy {t['label']!r} on seeds {t['seeds'][0]}.."
                                f"{t['seeds'][-1]} failed: {oc.error}\n{oc.traceback}")
         parts[oc.index] = oc.value
         if progress is not None and not here:
-            progress(tasks[oc.index]["policy"], len(tasks[oc.index]["seeds"]))
+            progress(tasks[oc.index]["label"], len(tasks[oc.index]["seeds"]))
     return [r for part in parts for r in part or ()]
 
 
@@ -291,16 +306,105 @@ def _plot(path: Path, summary, rows, env_id: str) -> None:
     plt.close(fig)
 
 
+def default_references(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> list[str]:
+    """The baselines every policy is compared with unless told otherwise: untouched,
+    the paper's protocol and the tuned open-loop baselines of the env's action mode
+    (mix: ``schedule``, ``tuned-schedule``; flow: ``schedule``, ``tuned-constant``,
+    ``tuned-flow-schedule``; flow+mix: ``schedule``; strains_v0: ``tuned-effort``)."""
+    from .tune import probe_env
+
+    env = probe_env(env_id, env_kwargs)
+    try:
+        mode = getattr(env.unwrapped if hasattr(env, "unwrapped") else env, "action_mode",
+                       None)
+    finally:
+        env.close()
+    if env_id in STRAINS_IDS:
+        return [REFERENCE, "tuned-effort"]
+    return [REFERENCE, "schedule", *DEFAULT_TUNED.get(mode, ())]
+
+
+def _references(env_id: str, env_kwargs: Mapping[str, Any] | None,
+                references: Sequence[str] | None) -> list[str]:
+    """``references`` with ``untouched`` first and each ``"default"`` (or None)
+    replaced by :func:`default_references`."""
+    out = [REFERENCE]
+    for r in ["default"] if references is None else references:
+        out += default_references(env_id, env_kwargs) if r == "default" else [r]
+    out = list(dict.fromkeys(out))
+    if any(r == ORACLE or r.startswith(f"{ORACLE}:") for r in out):
+        raise ValueError(f"references={list(references or [])}: the oracle is an upper bound, "
+                         "not a reference (list it under policies)")
+    return out
+
+
+def _tuned_choices(env_id: str, policies: Sequence[str], env_kwargs: dict[str, Any] | None,
+                   tuning: Mapping[str, Any], echo: Callable[[str], Any] | None
+                   ) -> dict[str, Any]:
+    """The :class:`agents.tuning.Choice` of every tuned baseline among ``policies``
+    (cached, or tuned now on the training seeds, :func:`training.tune.ensure_choice`)."""
+    from agents.tuning import TUNED_AGENTS
+
+    from .tune import ensure_choice
+
+    return {p: ensure_choice(env_id, TUNED_AGENTS[p], env_kwargs=env_kwargs, echo=echo,
+                             **tuning) for p in policies if p in TUNED_AGENTS}
+
+
+def _oracle_rows(env_id: str, name: str, seeds: Sequence[int],
+                 env_kwargs: dict[str, Any] | None, rows: Sequence[dict[str, Any]],
+                 tuning: Mapping[str, Any], progress: bool
+                 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The rows of ``oracle`` (or ``oracle:FAMILY``): per seed, the candidate of the
+    family with the highest return on that seed (every candidate run on ``seeds``,
+    scores cached as the tuning's), and what it chose."""
+    from agents.tuning import candidates, default_family
+
+    from .tune import probe_env, score
+
+    env = probe_env(env_id, env_kwargs)
+    try:
+        family = name.partition(":")[2] or default_family(env_id, env)
+        if family is None:
+            raise ValueError(f"{name}: no candidate family fits {env_id}; use oracle:FAMILY")
+        names = candidates(env, family)
+    finally:
+        env.close()
+    sc = score(env_id, names, seeds, env_kwargs=env_kwargs, desc=f"{name} {env_id}",
+               progress=progress,
+               **{k: v for k, v in tuning.items() if k != "seeds"})
+    sim_seed = {r["seed"]: r["sim_seed"] for r in rows}
+    out, chosen = [], []
+    for i, seed in enumerate(seeds):
+        best = max(range(len(names)), key=lambda j: (sc[names[j]]["return"][i], -j))
+        pick = sc[names[best]]
+        chosen.append(names[best])
+        out.append({"policy": name, "episode": i, "seed": seed, "sim_seed": sim_seed.get(seed),
+                    "final_Y": pick["final_Y"][i], "return": pick["return"][i], "steps": None,
+                    "mixes": None, "mix_minutes": ""})
+    return out, {"family": family, "candidates": names, "per_seed": chosen}
+
+
 def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
              seed_base: int = EVAL_SEED_BASE, out: str | Path = "runs/evaluation",
              env_kwargs: dict[str, Any] | None = None, workers: int = 1,
-             references: Sequence[str] = (REFERENCE,),
+             references: Sequence[str] | None = (REFERENCE,),
              backend: str = "process", address: str | None = None,
+             tune_seeds: Sequence[int] = tuple(range(15)),
+             tuned_cache: str | Path = "runs/tuned",
              echo: Callable[[str], Any] | None = print, progress: bool = False
              ) -> dict[str, Any]:
     """Run, summarise and write; return ``{"episodes": rows, "summary": rows,
     "pairwise": rows, ...}``.  ``references``: the baselines every policy is
-    compared with, paired by seed (``untouched`` always among them).
+    compared with, paired by seed (``untouched`` always among them; None or
+    ``"default"`` in the list: :func:`default_references`).
+
+    Tuned baselines (``tuned-schedule``, ``tuned-constant``,
+    ``tuned-flow-schedule``, ``tuned-effort``) run the protocol chosen on the
+    training seeds ``tune_seeds`` (cached in ``tuned_cache`` or the committed
+    ``docs/training/tuned``; tuned now, with a message, if missing); ``oracle``
+    (``oracle:FAMILY``) is the per-seed best of the family's candidates on the
+    evaluation seeds, an upper bound (its candidates' scores cached too).
 
     ``workers`` > 1 or ``backend="ray"``: the episodes run as batches (each
     policy's seeds split into enough batches to keep ``workers`` busy) through
@@ -308,20 +412,37 @@ def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
     one process.  A failed batch raises ``RuntimeError`` with its error.
     ``progress``: show the episodes done, per policy, as a progress bar (stderr).
     """
-    references = list(dict.fromkeys([REFERENCE, *references]))
+    references = _references(env_id, env_kwargs, references)
     policies = list(dict.fromkeys([*references, *policies]))
     seeds = [seed_base + i for i in range(episodes)]
-    with _EpisodeBar(policies, episodes, enabled=progress) as bar:
-        rows = _run_batches(env_id, policies, seeds, env_kwargs, workers, backend, address,
-                            bar.advance)
+    if set(tune_seeds) & set(seeds):
+        raise ValueError(f"tune_seeds overlap the evaluation seeds {seeds[0]}..{seeds[-1]}: "
+                         "tuning must use training seeds only")
+    tuning = {"seeds": list(tune_seeds), "workers": workers, "cache_dir": tuned_cache,
+              "backend": backend, "address": address}
+    oracles = [p for p in policies if p == ORACLE or p.startswith(f"{ORACLE}:")]
+    tuned = _tuned_choices(env_id, policies, env_kwargs, tuning, echo)
+    run = [p for p in policies if p not in oracles]
+    with _EpisodeBar(run, episodes, enabled=progress) as bar:
+        ran = _run_batches(env_id, run, seeds, env_kwargs, workers, backend, address,
+                           progress=bar.advance,
+                           specs={p: c.protocol for p, c in tuned.items()})
+    oracle_info = {}
+    for p in oracles:
+        extra, oracle_info[p] = _oracle_rows(env_id, p, seeds, env_kwargs, ran, tuning,
+                                             progress=progress)
+        ran += extra
+    rows = [r for p in policies for r in ran if r["policy"] == p]
     result = {"env_id": env_id, "env_kwargs": env_kwargs or {}, "seeds": seeds,
               "policies": policies, "references": references, "episodes": rows,
+              "tuned": {p: {**asdict(c), "seeds": list(c.seeds)} for p, c in tuned.items()},
+              "oracle": oracle_info,
               "summary": summarise(rows, policies),
               "pairwise": pairwise(rows, policies, references)}
     out = Path(out)
     table, ptable = _write_results(out, result)
     if echo is not None:
-        echo(table.rstrip())
+        echo(markdown_table(result["summary"], _labels(result)).rstrip())
         echo("")
         echo(ptable.rstrip())
         echo(f"-> {out}/")
@@ -356,15 +477,39 @@ class _EpisodeBar:
 
 #: The files :func:`evaluate` writes under ``out``.
 OUTPUT_FILES = ("episodes.csv", "summary.csv", "summary.md", "pairwise.csv", "pairwise.md",
-                "results.json", "final_Y.png")
+                "results.json", "final_Y.png", "oracle.csv")
+
+
+def _labels(result: Mapping[str, Any]) -> dict[str, str]:
+    """Table labels: a tuned baseline with its protocol, the oracle marked as a bound."""
+    labels = {p: f"{p} = {c['protocol']}" for p, c in result["tuned"].items()}
+    labels.update({p: f"{p} (upper bound)" for p in result["oracle"]})
+    return labels
+
+
+def _notes(result: Mapping[str, Any]) -> str:
+    """What the tuned and oracle rows are, in words (below the tables)."""
+    lines = []
+    for p, c in result["tuned"].items():
+        s = c["seeds"]
+        lines.append(f"- `{p}` runs `{c['protocol']}`: the best mean return of "
+                     f"{c['n_candidates']} {c['family']} protocols on the training seeds "
+                     f"{s[0]}..{s[-1]} (mean return {c['mean_return']:.4f}, mean final Y "
+                     f"{c['mean_final_Y']:.4f} there), never on these seeds.")
+    for p, o in result["oracle"].items():
+        lines.append(f"- `{p}` is **not a policy but an upper bound**: on each seed, the best "
+                     f"of the {len(o['candidates'])} {o['family']} protocols on that very "
+                     "seed (chosen by return; per-seed choices in oracle.csv).")
+    return ("\n" + "\n".join(lines) + "\n") if lines else ""
 
 
 def _write_results(out: Path, result: dict[str, Any]) -> tuple[str, str]:
     """Write every output file of :func:`evaluate`; return the two Markdown tables."""
     env_id, seeds, rows = result["env_id"], result["seeds"], result["episodes"]
     summary, pairs = result["summary"], result["pairwise"]
-    table = markdown_table(summary)
-    ptable = pairwise_table(pairs)
+    labels = _labels(result)
+    table = markdown_table(summary, labels) + _notes(result)
+    ptable = pairwise_table(pairs, labels) + _notes(result)
     atomic_write_text(out / "episodes.csv", _csv_text(rows, EPISODE_COLUMNS))
     atomic_write_text(out / "summary.csv", _csv_text(summary, SUMMARY_COLUMNS))
     atomic_write_text(out / "summary.md", f"# {env_id}: final Y on seeds {seeds[0]}.."
@@ -372,6 +517,11 @@ def _write_results(out: Path, result: dict[str, Any]) -> tuple[str, str]:
     atomic_write_text(out / "pairwise.csv", _csv_text(pairs, PAIRWISE_COLUMNS))
     atomic_write_text(out / "pairwise.md", f"# {env_id}: paired final-Y differences on seeds "
                       f"{seeds[0]}..{seeds[-1]}\n\n" + ptable)
+    if result["oracle"]:
+        oracle_rows = [{"oracle": p, "seed": r["seed"], "protocol": o["per_seed"][r["episode"]],
+                        "final_Y": r["final_Y"], "return": r["return"]}
+                       for p, o in result["oracle"].items() for r in rows if r["policy"] == p]
+        atomic_write_text(out / "oracle.csv", _csv_text(oracle_rows, ORACLE_COLUMNS))
     atomic_write_text(out / "results.json", json.dumps(result, indent=2) + "\n")
     _plot(out / "final_Y.png", summary, rows, env_id)
     return table, ptable
