@@ -28,7 +28,7 @@ A bad action (outside the space, wrong shape or type, NaN) raises
 ``ValueError`` naming the action and the space; nothing is clipped.
 
 ## Observation space
-All float32 in [0, 1] (see :mod:`conjugation_env.envs.observation`):
+Float32 in [0, 1] unless ``image_obs`` (see :mod:`conjugation_env.envs.observation`):
 
 * default: ``Dict({"grid": Box(0, 1, (3, H, W)), "scalars": Box(0, 1, (8,))})``
   for SB3's ``MultiInputPolicy``: ``grid`` the area fraction covered by donors,
@@ -40,6 +40,11 @@ All float32 in [0, 1] (see :mod:`conjugation_env.envs.observation`):
   to put a CNN on the float grid; otherwise SB3 flattens it into an MLP).
 * ``flat_obs=True``: one ``Box(0, 1, (3*H*W + 8,))``, the grid raveled (C-order)
   then the scalars, for ``MlpPolicy``.
+* ``image_obs=True``: the Dict form with ``grid`` as an image,
+  ``Box(0, 255, (3, H, W), uint8)`` = ``rint(255 * area fraction)``, channel-first
+  as SB3 takes images: ``MultiInputPolicy`` puts its NatureCNN on it (no
+  ``normalize_images=False`` needed) and SB3's ``check_env`` passes without a
+  warning.  Off by default: the committed policies were trained on the float grid.
 
 ``env.observation_layout`` (an
 :class:`~conjugation_env.envs.observation.ObservationLayout`) names the parts of
@@ -115,7 +120,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..checks import integer, number
+from ..checks import boolean, integer, number
 from ..sim.scene import Scene
 from ..sim.simulator import Simulator
 from .engine import CACHE_SIZE, EngineSettings, EpisodeEngine, decision_count
@@ -190,6 +195,9 @@ class ConjugationEnv(EngineSettings, gym.Env):
         [4, 512].
     flat_obs:
         One flat ``Box`` instead of the ``Dict`` observation.
+    image_obs:
+        The ``Dict`` observation's grid as a uint8 image in [0, 255] (not with
+        ``flat_obs``).
     parameters:
         Model parameter overrides (see ``conjugation-env params``).
     cache_size:
@@ -214,6 +222,7 @@ class ConjugationEnv(EngineSettings, gym.Env):
                  mix_budget: int = MIX_BUDGET, mix_cost: float = 0.0,
                  max_flow: float = MAX_FLOW, flow_cost: float = 0.0,
                  grid_shape: int | tuple[int, int] = GRID_SHAPE, flat_obs: bool = False,
+                 image_obs: bool = False,
                  parameters: Mapping[str, Any] | None = None, cache_size: int = CACHE_SIZE,
                  initial_states: int | None = None, timing_info: bool = False,
                  render_mode: str | None = None, render_width: int = RENDER_WIDTH) -> None:
@@ -241,13 +250,15 @@ class ConjugationEnv(EngineSettings, gym.Env):
                                 unit="units of Y per episode at max_flow")
         self.grid_shape = check_grid_shape(grid_shape)
         self.flat_obs = bool(flat_obs)
+        self.image_obs = boolean("image_obs", image_obs)
         self.timing_info = bool(timing_info)
         self._renderer = Renderer(render_mode, render_width, RENDER_FPS)
         self.render_mode, self.render_width = render_mode, self._renderer.render_width
 
         # --- spaces ---
         #: The named parts of an observation (:meth:`ObservationLayout.split`).
-        self.observation_layout = ObservationLayout(self.grid_shape, flat=self.flat_obs)
+        self.observation_layout = ObservationLayout(self.grid_shape, flat=self.flat_obs,
+                                                    image=self.image_obs)
         self.action_space = _action_space(action_mode)
         self.observation_space = observation_space(self.observation_layout)
 

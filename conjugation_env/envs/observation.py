@@ -34,6 +34,14 @@ Scalars, shape ``(8,)``, float32 in [0, 1] (see :data:`SCALAR_NAMES`)
 Flat variant: ``concatenate([grid.ravel(), scalars])``, shape ``(3*H*W + 8,)``,
 float32 in [0, 1] (grid first, C-order: channel, row, column; then the scalars).
 
+Image variant (``image=True``, the envs' ``image_obs=True``): the Dict form with
+the grid as an image, uint8 in [0, 255] = ``rint(255 * area fraction)``, still
+channel-first ``(C, H, W)`` (:data:`IMAGE_MAX`), which is what Stable-Baselines3
+takes as an image without transposing: ``MultiInputPolicy`` runs its NatureCNN on
+it (SB3 divides by 255) and an MLP on the float32 scalars, and SB3's
+``check_env`` has nothing to warn about.  Bins covered less than half of 1/255
+read 0.
+
 :class:`ObservationLayout` names these parts for an env (its
 ``observation_layout``): build an observation with :meth:`~ObservationLayout.join`,
 take one apart with :meth:`~ObservationLayout.split` (``parts["grid"]``,
@@ -57,7 +65,7 @@ if TYPE_CHECKING:
     from ..sim.scene import Scene
     from ..sim.simulator import Simulator
 
-__all__ = ["CHANNELS", "SCALAR_NAMES", "SAMPLES_PER_CELL", "GRID_SHAPE", "MAX_FLOW",
+__all__ = ["CHANNELS", "SCALAR_NAMES", "SAMPLES_PER_CELL", "GRID_SHAPE", "MAX_FLOW", "IMAGE_MAX",
            "ObservationLayout", "occupancy_grid", "role_grid", "rod_lengths", "check_grid_shape",
            "capacity", "scalar_vector", "washed_out_by_role"]
 
@@ -68,6 +76,8 @@ SCALAR_NAMES = ("progress", "donors", "recipients", "transconjugants", "Y", "mix
                 "flow", "washed_out")
 #: Points per rod used to spread its area over the grid bins.
 SAMPLES_PER_CELL = 5
+#: The grid's value for a fully covered bin in the image variant (uint8).
+IMAGE_MAX = 255
 #: Default grid (rows, columns): the smallest that SB3's NatureCNN accepts.
 GRID_SHAPE = (36, 36)
 #: Bins per grid side accepted by :func:`check_grid_shape`.
@@ -83,16 +93,21 @@ class ObservationLayout:
 
     ``grid_shape`` is ``(rows, columns)`` in bins; ``flat`` observations are one
     vector (the grid raveled in C-order, then the scalars), the others a dict
-    ``{"grid": (C, H, W), "scalars": (S,)}``.  Every conjugation_env env has
-    one as ``observation_layout`` (:meth:`of` finds it through wrappers).
+    ``{"grid": (C, H, W), "scalars": (S,)}``, whose grid is uint8 in [0,
+    :data:`IMAGE_MAX`] when ``image`` (the dict form only).  Every conjugation_env
+    env has one as ``observation_layout`` (:meth:`of` finds it through wrappers).
     """
 
     grid_shape: tuple[int, int]
     channels: tuple[str, ...] = CHANNELS
     scalars: tuple[str, ...] = SCALAR_NAMES
     flat: bool = False
+    image: bool = False
 
     def __post_init__(self) -> None:
+        if self.flat and self.image:
+            raise ValueError("image_obs=True needs the Dict observation: flat_obs=True puts "
+                             "the grid and the float scalars in one vector (choose one)")
         clash = {"grid", "scalars"} & set(self.scalars)
         if clash or len(set(self.scalars)) != len(self.scalars):
             raise ValueError(f"scalars={self.scalars!r}: expected distinct names other than "
@@ -115,7 +130,10 @@ class ObservationLayout:
         return self.grid_size + len(self.scalars)
 
     def join(self, grid: np.ndarray, scalars: np.ndarray) -> Any:
-        """The observation of a ``(C, H, W)`` grid and an ``(S,)`` scalar vector."""
+        """The observation of a ``(C, H, W)`` grid (float, in [0, 1]) and an ``(S,)``
+        scalar vector; the image variant's grid as uint8."""
+        if self.image:
+            grid = np.rint(grid * np.float32(IMAGE_MAX)).astype(np.uint8)
         if self.flat:
             return np.concatenate([grid.ravel(), scalars])
         return {"grid": grid, "scalars": scalars}

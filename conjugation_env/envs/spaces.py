@@ -14,17 +14,22 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from .observation import ObservationLayout
+from .observation import IMAGE_MAX, ObservationLayout
 
 __all__ = ["observation_space", "box_action", "discrete_action"]
 
 
 def observation_space(layout: ObservationLayout) -> spaces.Space:
     """The float32 [0, 1] space of ``layout``: one flat ``Box`` or
-    ``Dict({"grid": Box(C, H, W), "scalars": Box(S)})``."""
+    ``Dict({"grid": Box(C, H, W), "scalars": Box(S)})``; with ``layout.image`` the
+    grid is ``Box(0, 255, (C, H, W), uint8)``."""
     if layout.flat:
         return spaces.Box(0.0, 1.0, (layout.size,), dtype=np.float32)
-    grid = spaces.Box(0.0, 1.0, (len(layout.channels), *layout.grid_shape), dtype=np.float32)
+    shape = (len(layout.channels), *layout.grid_shape)
+    if layout.image:
+        grid = spaces.Box(0, IMAGE_MAX, shape, dtype=np.uint8)
+    else:
+        grid = spaces.Box(0.0, 1.0, shape, dtype=np.float32)
     scalars = spaces.Box(0.0, 1.0, (len(layout.scalars),), dtype=np.float32)
     return spaces.Dict({"grid": grid, "scalars": scalars})
 
