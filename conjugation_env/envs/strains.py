@@ -77,9 +77,30 @@ part alone (flat: 3*H*W grid then the 8 shared scalars).  ``env.observation_layo
 of an agent's observation, either form: ``layout.split(obs)["own_plasmid"]``.
 
 ## Rewards (``reward_mode``)
-* ``"cooperative"`` (default): every agent gets ``Y(now) - Y(previous decision)``,
-  Y = T/(R+T) of the whole colony; an agent alive to the end has the return
-  ``Y(end) - Y(start)``.
+* ``"cooperative"`` (default): every agent gets the colony's gain minus what the
+  burden cost it::
+
+      reward = Y(now) - Y(previous decision) - burden_price * lost / (length * N)
+
+  Y = T/(R+T) of the whole colony.  ``lost`` is the growth the plasmid burden
+  actually cost in the step, in lattice units of elongation, from the model:
+  summed over the strains, the strain's growth opportunities in the step (its
+  cells that passed the pressure tests at a growth tick,
+  ``Simulator.growth_trials_by_strain``; each grows one lattice unit with the
+  strain's growth chance) times the chance the burden took away, ``g -
+  growth_chance = g * burden * f * e / max_effort`` (the expected growth lost at
+  the opportunities the strain really had; ``info[agent]["growth_lost"]`` per
+  strain).  ``length`` (the model's birth length, lattice units) is the
+  elongation of one cell cycle, so ``lost / length`` is cells not made, and
+  ``N`` the living cells at the decision: the charge is the relative growth the
+  burden cost (cells lost per cell), priced at ``burden_price`` units of Y per
+  unit (``info[agent]["burden_charge"]``).  Effort 0 is never charged, and
+  ``burden_price=0`` is the plain ``Y(end) - Y(start)`` return.  The default
+  0.5 makes the trade-off real: on traps (defaults, training seeds 0-7, every
+  strain at one constant effort, growth 1) the Y gain was -0.035, 0.133,
+  0.312, 0.281, 0.350 at effort 0, 0.5, 1, 1.5, 2 and the charge at price 1 was
+  0.48 at effort 1 and 0.93 at effort 2, so at price 0.5 the best constant
+  effort is 1 (return 0.07), not the maximum (-0.12); at price 1 it would be 0.
 * ``"competitive"``: per step, let ``at_risk_k`` = plasmid-free cells of strain
   k at the decision plus those born to them by division during the step (every
   recipient cell that could have been converted), ``at_risk`` their sum over
@@ -94,7 +115,9 @@ of an agent's observation, either form: ``layout.split(obs)["own_plasmid"]``.
   - recipient strain k: ``-conversions_k / max(1, at_risk_k)`` in [-1, 0] (minus
     the share of its own convertible cells that got the plasmid).
 
-  ``info[agent]`` has ``transfers``, ``conversions`` and ``at_risk`` for both modes.
+  The burden is in these rewards only through the transfers it slows down.
+  ``info[agent]`` has ``transfers``, ``conversions``, ``at_risk``, ``growth_lost``
+  and ``burden_charge`` for both modes.
 
 ## Episode end and dead strains
 Truncation (``truncated=True`` for every agent left) after ``n_decisions =
@@ -133,7 +156,8 @@ trajectories (``cache_info()`` counts hits and misses).  ``reset`` accepts
 ## Info (per agent)
 ``strain`` (name), ``donor_strain``, ``cells``, ``plasmid_cells``, ``effort``,
 ``growth_modulation``, ``growth_chance``, ``transfers``, ``conversions``,
-``at_risk`` (this step; 0 at reset), ``Y``, ``minutes`` (simulated),
+``at_risk``, ``growth_lost`` (lattice units), ``burden_charge`` (units of Y)
+(this step; 0 at reset), ``Y``, ``minutes`` (simulated),
 ``decision``, ``sim_seed``; at reset ``cache_hit``.
 
 ## Rendering
@@ -187,6 +211,8 @@ DECISION_MINUTES = 20.0
 START_MINUTES = 100.0
 MAX_EFFORT = 2.0
 BURDEN = 0.5
+#: Units of Y the cooperative reward charges per unit of relative growth lost to the burden.
+BURDEN_PRICE = 0.5
 #: The agent's own scalars (observation scalars 8-13).
 AGENT_SCALAR_NAMES = ("own_cells", "own_plasmid", "donor_strain", "effort", "growth",
                       "strain_index")
@@ -211,6 +237,9 @@ class StrainsParallelEnv(EngineSettings, ParallelEnv):
         Conjugation effort at action component 0 = +1 (> 0; 1 = the model).
     burden:
         Growth cost of effort for plasmid carriers, in [0, 1] (see the burden formula).
+    burden_price:
+        What the cooperative reward charges for the growth the burden cost, in
+        units of Y per unit of relative growth lost (>= 0; 0: no charge).
     grid_shape:
         Grid bins ``(rows, columns)`` or one integer, each in [4, 512].
     flat_obs:
@@ -236,6 +265,7 @@ class StrainsParallelEnv(EngineSettings, ParallelEnv):
                  decision_minutes: float = DECISION_MINUTES,
                  start_minutes: float = START_MINUTES, end_minutes: float | None = None,
                  max_effort: float = MAX_EFFORT, burden: float = BURDEN,
+                 burden_price: float = BURDEN_PRICE,
                  grid_shape: int | tuple[int, int] = GRID_SHAPE, flat_obs: bool = False,
                  parameters: Mapping[str, Any] | None = None, cache_size: int = CACHE_SIZE,
                  initial_states: int | None = None, render_mode: str | None = None,
@@ -248,6 +278,8 @@ class StrainsParallelEnv(EngineSettings, ParallelEnv):
                                  unit="conjugation effort at action +1")
         self.burden = number("burden", burden, lo=0.0, hi=1.0,
                              unit="growth cost of full effort to a carrier")
+        self.burden_price = number("burden_price", burden_price, lo=0.0,
+                                   unit="units of Y per cell of growth lost per cell")
         #: The episode engine: time grid, pre-growth, reset cache, live simulator.
         self.engine = EpisodeEngine(
             scene, parameters, decision_minutes=decision_minutes, start_minutes=start_minutes,
@@ -312,7 +344,7 @@ class StrainsParallelEnv(EngineSettings, ParallelEnv):
         self._chance = self._growth.copy()
         observations = self._observations(self.agents)
         zero = np.zeros(self.n_strains, dtype=np.int64)
-        infos = self._infos(self.agents, zero, zero, zero)
+        infos = self._infos(self.agents, zero, zero, zero, np.zeros(self.n_strains), 0.0)
         for info in infos.values():
             info["cache_hit"] = hit
         return observations, infos
@@ -329,9 +361,12 @@ class StrainsParallelEnv(EngineSettings, ParallelEnv):
         it0 = sim.iteration
         recipients0 = self._recipients(sim)
         given0 = sim.conjugations_by_strain.copy()
+        trials0, cells0 = sim.growth_trials_by_strain.copy(), sim.cells.n
         self.engine.advance()
         transfers = sim.conjugations_by_strain - given0
         conversions, at_risk = self._conversions(sim, it0, recipients0)
+        lost = (sim.growth_trials_by_strain - trials0) * (self._growth - self._chance)
+        charge = self.burden_price * float(lost.sum()) / (sim.params.length * max(1, cells0))
         y = sim.Y
         delta_y = y - self._last_y
         self._last_y = y
@@ -341,11 +376,11 @@ class StrainsParallelEnv(EngineSettings, ParallelEnv):
         rewards, terminations, truncations = {}, {}, {}
         for agent in live:
             k = self._index[agent]
-            rewards[agent] = self._reward(k, delta_y, transfers, conversions, at_risk)
+            rewards[agent] = self._reward(k, delta_y - charge, transfers, conversions, at_risk)
             terminations[agent] = not bool(alive[k])
             truncations[agent] = self.engine.over and not terminations[agent]
         observations = self._observations(live)
-        infos = self._infos(live, transfers, conversions, at_risk)
+        infos = self._infos(live, transfers, conversions, at_risk, lost, charge)
         self.agents = [a for a in live if not (terminations[a] or truncations[a])]
         self._renderer.refresh(sim)
         return observations, rewards, terminations, truncations, infos
@@ -439,11 +474,12 @@ class StrainsParallelEnv(EngineSettings, ParallelEnv):
         at_risk = recipients0 + born
         return at_risk - gone - self._recipients(sim), at_risk
 
-    def _reward(self, k: int, delta_y: float, transfers: np.ndarray, conversions: np.ndarray,
+    def _reward(self, k: int, shared: float, transfers: np.ndarray, conversions: np.ndarray,
                 at_risk: np.ndarray) -> float:
-        """Strain ``k``'s reward for the step (see the module docstring's Rewards)."""
+        """Strain ``k``'s reward for the step (see the module docstring's Rewards):
+        ``shared`` (the change in Y minus the burden charge) when cooperative."""
         if self.reward_mode == "cooperative":
-            return float(delta_y)
+            return float(shared)
         if self.donor_strain[k]:
             return float(transfers[k] / max(1, int(at_risk.sum())))
         return float(-conversions[k] / max(1, int(at_risk[k])))
@@ -495,11 +531,13 @@ class StrainsParallelEnv(EngineSettings, ParallelEnv):
         return out
 
     def _infos(self, agents: list[str], transfers: np.ndarray, conversions: np.ndarray,
-               at_risk: np.ndarray) -> dict[str, dict[str, Any]]:
+               at_risk: np.ndarray, lost: np.ndarray, charge: float
+               ) -> dict[str, dict[str, Any]]:
         sim = self.engine.sim
         n_cells, carriers = self._strain_counts(sim)
         common = {"Y": float(sim.Y), "minutes": float(sim.minutes),
-                  "decision": self.engine.decision, "sim_seed": self.engine.sim_seed}
+                  "decision": self.engine.decision, "sim_seed": self.engine.sim_seed,
+                  "burden_charge": float(charge)}
         out = {}
         for agent in agents:
             k = self._index[agent]
@@ -508,5 +546,6 @@ class StrainsParallelEnv(EngineSettings, ParallelEnv):
                 "cells": int(n_cells[k]), "plasmid_cells": int(carriers[k]),
                 "effort": float(self._effort[k]), "growth_modulation": float(self._growth[k]),
                 "growth_chance": float(self._chance[k]), "transfers": int(transfers[k]),
-                "conversions": int(conversions[k]), "at_risk": int(at_risk[k]), **common}
+                "conversions": int(conversions[k]), "at_risk": int(at_risk[k]),
+                "growth_lost": float(lost[k]), **common}
         return out

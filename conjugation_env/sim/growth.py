@@ -8,6 +8,8 @@ neighbours' mean) above ``max_compression`` cell widths also delays it.  A cell
 that grows gains one lattice unit at a random pole and keeps its far tip: its
 centre moves half a unit toward the new growth.  Under a growth modulation g
 (:meth:`Simulator.set_strain_modulation`) an unpressured cell grows with chance g.
+Every unpressured cell at a tick counts as a growth opportunity of its strain
+(``Simulator.growth_trials_by_strain``; no random number is drawn for it).
 """
 
 from __future__ import annotations
@@ -36,7 +38,13 @@ class Elongation:
         p = sim.params
         if (sim.iteration + 1) % p.growth_speed != 0 or sim.cells.n == 0:
             return
-        self.grow(self.unpressured())
+        rows = self.unpressured()
+        strain = sim.cells.strain[rows]
+        sim.growth_trials_by_strain += np.bincount(strain,
+                                                   minlength=len(sim.growth_trials_by_strain))
+        if sim.strain_modulated and len(rows):  # growth modulation: grow with chance g
+            rows = rows[sim.rng.random(len(rows)) < sim.strain_growth[strain]]
+        self.grow(rows)
 
     def unpressured(self) -> np.ndarray:
         """Rows free to grow now: below both pressure limits and not yet full length."""
@@ -52,10 +60,7 @@ class Elongation:
             free &= pressure <= p.max_compression * 2 * p.width
         if not p.conjugating_cells_grow:
             free &= cells.elongation < math.ceil(p.length)
-        grow = np.flatnonzero(free)
-        if sim.strain_modulated and len(grow):  # growth modulation: grow with chance g
-            grow = grow[sim.rng.random(len(grow)) < sim.strain_growth[cells.strain[grow]]]
-        return grow
+        return np.flatnonzero(free)
 
     def grow(self, rows: np.ndarray) -> None:
         """One lattice unit at a random pole for each of ``rows``."""

@@ -113,6 +113,11 @@ class Simulator:
         #: by the strain of the cell that gave the plasmid.
         self.conjugations = 0
         self.conjugations_by_strain = np.zeros(len(scene.strains), dtype=np.int64)
+        #: Growth opportunities by strain: cells that passed the pressure tests at a
+        #: growth tick (each would grow one lattice unit unmodulated; under a growth
+        #: modulation g each grows with chance g).  Counted since this simulator was
+        #: built or restored: a diagnostic, like ``timings`` not part of the state.
+        self.growth_trials_by_strain = np.zeros(len(scene.strains), dtype=np.int64)
         #: Per-strain conjugation effort (>= 0; 1 = the model's probabilities) and
         #: growth modulation (in [0, 1]: chance to grow at a growth tick).
         self.strain_conjugation = np.ones(len(scene.strains))

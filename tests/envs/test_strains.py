@@ -234,9 +234,9 @@ def test_burden_formula(contact_scene):
 # --------------------------------------------------------------------------
 # Rewards
 # --------------------------------------------------------------------------
-def test_cooperative_return_is_the_rise_in_y(contact_scene):
+def test_cooperative_return_is_the_rise_in_y_without_a_burden_price(contact_scene):
     env = _short(scene=contact_scene, start_minutes=0.0, end_minutes=30.0,
-                 decision_minutes=10.0, parameters=TRANSFER_PARAMETERS)
+                 decision_minutes=10.0, parameters=TRANSFER_PARAMETERS, burden_price=0.0)
     _, infos = env.reset(seed=0)
     y0 = infos["strain_0"]["Y"]
     returns = dict.fromkeys(env.agents, 0.0)
@@ -251,6 +251,35 @@ def test_cooperative_return_is_the_rise_in_y(contact_scene):
     assert y1 > y0
     for a in returns:
         assert returns[a] == pytest.approx(y1 - y0, abs=1e-12)
+
+
+def test_cooperative_reward_charges_the_growth_the_burden_cost(contact_scene):
+    """reward = dY - burden_price * lost / (length * N): ``lost`` the growth opportunities
+    of each strain in the step times the chance the burden took away."""
+    env = _short(scene=contact_scene, start_minutes=0.0, end_minutes=40.0,
+                 decision_minutes=20.0, parameters=TRANSFER_PARAMETERS)
+    assert env.burden_price == 0.5  # the default
+    _, infos = env.reset(seed=0)
+    sim = env.sim
+    y0, trials0, cells0 = infos["strain_0"]["Y"], sim.growth_trials_by_strain.copy(), sim.cells.n
+    full = {a: _effort_growth(1, 1) for a in env.agents}  # max effort, growth 1
+    _, rewards, _, _, infos = env.step(full)
+    chance = np.array([infos[a]["growth_chance"] for a in env.possible_agents])
+    lost = (sim.growth_trials_by_strain - trials0) * (1.0 - chance)
+    assert lost.sum() > 0
+    assert [infos[a]["growth_lost"] for a in env.possible_agents] == pytest.approx(lost)
+    charge = 0.5 * lost.sum() / (sim.params.length * cells0)
+    assert infos["strain_0"]["burden_charge"] == pytest.approx(charge)
+    y1 = infos["strain_0"]["Y"]
+    for r in rewards.values():
+        assert r == pytest.approx(y1 - y0 - charge, abs=1e-12)
+    # effort 0 costs no growth, so the reward is the rise in Y alone
+    y0 = y1
+    _, rewards, _, _, infos = env.step({a: _effort_growth(-1, 1) for a in env.agents})
+    assert all(i["growth_lost"] == 0.0 and i["burden_charge"] == 0.0 for i in infos.values())
+    assert set(rewards.values()) == {infos["strain_0"]["Y"] - y0}
+    with pytest.raises(ValueError, match=r"burden_price=-1: expected a finite number >= 0"):
+        strains_v0.parallel_env(burden_price=-1)
 
 
 def test_competitive_rewards(contact_scene):

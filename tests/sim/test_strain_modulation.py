@@ -64,3 +64,17 @@ def test_conjugations_are_counted_by_donor_strain():
     assert sim.conjugations > 5
     assert sim.conjugations_by_strain.sum() == sim.conjugations
     assert sim.conjugations_by_strain[1] <= sim.conjugations  # recipients donate only as T
+
+
+def test_growth_opportunities_are_counted_by_strain_without_random_numbers():
+    """growth_trials_by_strain: unpressured cells at growth ticks, by strain; counting
+    them draws nothing (the run is the unmodulated one) and a strain held at growth 0
+    keeps its opportunities while it never grows."""
+    plain = _run(iterations=300)
+    ticks = 300 // plain.params.growth_speed
+    assert 0 < plain.growth_trials_by_strain.sum() <= ticks * plain.cells.n
+    assert np.array_equal(plain.world.positions(), _run(
+        lambda s: s.set_strain_modulation(0, growth=1.0), iterations=300).world.positions())
+    stopped = _run(lambda s: s.set_strain_modulation(1, growth=0.0), iterations=300)
+    assert stopped.growth_trials_by_strain[1] > 0
+    assert np.all(stopped.cells.elongation[stopped.cells.strain == 1] == 0)
