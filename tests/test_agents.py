@@ -148,3 +148,96 @@ def test_constant_and_schedule_specs():
     with pytest.raises(ValueError, match="does not control the flow"):
         make_agent("constant:5", env)
     env.close()
+
+
+def test_flow_schedule_spec_holds_each_flow_from_its_switch_time():
+    from agents import FlowSchedulePolicy, make_agent
+
+    env = _env("conjugation_env/Flow-v0")
+    agent = make_agent("flow-schedule:0,20,150", env)
+    assert isinstance(agent, FlowSchedulePolicy) and agent.name == "flow-schedule"
+    actions, _ = _episode(env, agent)  # decisions at 10, 15, 20, 25 min
+    assert [float(a[0]) for a in actions] == [-1.0, -1.0, 1.0, 1.0]
+    for bad, msg in (("flow-schedule:0,20", "expected flow-schedule:U0,T1,U1"),
+                     ("flow-schedule:0,20,200", r"flows\[1\]=200.0: expected a finite number "
+                                                r"in \[0, 150\]"),
+                     ("flow-schedule:0,30,50,20,0", "strictly increasing"),
+                     ("flow-schedule:0,-5,50", r"switch_minutes\[0\]=-5.0")):
+        with pytest.raises(ValueError, match=msg):
+            make_agent(bad, env)
+    env.close()
+    with pytest.raises(ValueError, match="does not control the flow"):
+        make_agent("flow-schedule:0", _env("conjugation_env/Mixing-v0"))
+
+
+def test_candidate_families_of_the_default_envs():
+    from agents.tuning import candidates
+
+    mixing = _env("conjugation_env/Mixing-v0", start_minutes=120.0, end_minutes=560.0,
+                  decision_minutes=20.0)
+    names = candidates(mixing, "schedule")
+    assert len(names) == 23 and names[:2] == ["schedule:120", "schedule:140"]
+    assert names[-2:] == ["schedule:540", "untouched"]  # every decision, and never
+    with pytest.raises(ValueError, match="needs an env that controls the flow"):
+        candidates(mixing, "constant")
+    flow = _env("conjugation_env/Flow-v0", start_minutes=100.0, end_minutes=600.0,
+                decision_minutes=20.0)
+    const = candidates(flow, "constant")
+    assert const[0] == "constant:0" and const[-1] == "constant:150" and "constant:40" in const
+    both = candidates(flow, "flow-schedule")
+    assert len(const) == 10 and len(both) == 46 and both[:10] == const
+    assert "flow-schedule:0,340,150" in both and "flow-schedule:50,480,0" in both
+    with pytest.raises(ValueError, match="needs action mode 'mix'"):
+        candidates(flow, "schedule")
+    mixing.close()
+    flow.close()
+
+
+def _fake_scores(names, best, seeds):
+    return {n: {"final_Y": [0.5 if n == best else 0.1] * len(seeds),
+                "return": [0.4 if n == best else 0.0] * len(seeds)} for n in names}
+
+
+def test_tuned_agent_runs_the_cached_choice_or_says_how_to_tune(tmp_path):
+    from agents import make_agent
+    from agents.tuning import cache_file, cache_key, candidates, save_scores
+
+    env = _env("conjugation_env/Mixing-v0")
+    dirs = [tmp_path]
+    with pytest.raises(ValueError, match=r"tuned-schedule: no cached choice for "
+                                         r"conjugation_env/Mixing-v0 .* python -m training.tune"):
+        make_agent("tuned-schedule", env, cache_dirs=dirs)
+    key = cache_key("conjugation_env/Mixing-v0", SHORT, range(15))
+    save_scores(tmp_path, key, _fake_scores(candidates(env, "schedule"), "schedule:20",
+                                            range(15)))
+    agent = make_agent("tuned-schedule", env, cache_dirs=dirs)
+    assert agent.name == "tuned-schedule" and agent.choice.protocol == "schedule:20"
+    assert agent.choice.mean_return == pytest.approx(0.4)
+    actions, info = _episode(env, agent)
+    assert actions == [0, 0, 1, 0] and info["mixes_used"] == 1  # mixed at 20 min
+    # observation-only kwargs do not change the key: the same choice for flat_obs
+    flat = _env("conjugation_env/Mixing-v0", flat_obs=True)
+    assert make_agent("tuned-schedule", flat, cache_dirs=dirs).choice.protocol == "schedule:20"
+    # a damaged file is refused, naming the file and the field
+    path = cache_file(tmp_path, key)
+    path.write_text(path.read_text().replace('"return": [\n    0.4', '"return": [\n    "x"', 1))
+    with pytest.raises(ValueError, match=r"Mixing-v0-[0-9a-f]{12}.json: scores\['schedule:20'\]"
+                                         r"\['return'\]: expected 15 finite numbers"):
+        make_agent("tuned-schedule", env, cache_dirs=dirs)
+    env.close()
+    flat.close()
+
+
+def test_constant_effort_strain_agent():
+    from agents.strains import make_strain_agent
+    from conjugation_env import strains_v0
+
+    par = strains_v0.parallel_env(scene="plain", grid_shape=4)
+    agent = make_strain_agent("constant-effort:0.5", par)
+    assert agent.act("strain_0", None, {}).tolist() == [-0.5, 1.0]  # (e = 0.5 of 2), growth 1
+    assert make_strain_agent("constant-effort:1", par).act("strain_1", None, {}).tolist() == (
+        make_strain_agent("untouched", par).act("strain_1", None, {}).tolist())
+    with pytest.raises(ValueError, match=r"effort=3.0: expected a finite number in \[0, 2\]"):
+        make_strain_agent("constant-effort:3", par)
+    with pytest.raises(ValueError, match="expected constant-effort:NUMBER"):
+        make_strain_agent("constant-effort:max", par)

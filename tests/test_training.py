@@ -383,3 +383,82 @@ def test_the_train_bar_counts_the_steps_sb3_takes(tmp_path, capsys):
     assert "timesteps 40: SB3 learns in whole rollouts of 32 steps, so it takes 64" in said
     final = capsys.readouterr().err.strip().split("\r")[-1]
     assert "64/64" in final, final
+
+
+def test_tune_caches_the_choice_and_evaluate_pairs_against_tuned_and_oracle(tmp_path,
+                                                                            monkeypatch,
+                                                                            capsys):
+    """python -m training.tune on 2 training seeds, then evaluate with the default
+    references (untouched, schedule, tuned-schedule) and the oracle upper bound."""
+    from agents.tuning import cache_file, cache_key
+    from training import tune
+    from training.evaluate import evaluate
+
+    cache = tmp_path / "tuned"
+    short = {"start_minutes": 10.0, "end_minutes": 30.0, "decision_minutes": 5.0}
+    assert tune.main([ENV, "--seeds", "2", "--env-kwargs", json.dumps(short),
+                      "--out", str(cache)]) == 0
+    printed = capsys.readouterr().out
+    doc = json.loads(cache_file(cache, cache_key(ENV, short, range(2))).read_text())
+    assert sorted(doc["scores"]) == ["schedule:10", "schedule:15", "schedule:20",
+                                     "schedule:25", "untouched"]
+    chosen = doc["choices"]["schedule"]["protocol"]
+    assert f"{ENV}: {chosen} (best mean return of 5 schedule protocols on training seeds 0..1)" \
+        in printed
+
+    def no_runs(*args, **kwargs):
+        raise AssertionError("the cached scores should have been used")
+
+    monkeypatch.setattr(tune, "run_tasks", no_runs)
+    assert tune.tune(ENV, env_kwargs=short, seeds=range(2), cache_dir=cache).protocol == chosen
+    monkeypatch.undo()
+
+    out = tmp_path / "eval"
+    res = evaluate(ENV, ["oracle"], episodes=2, out=out, env_kwargs=short, references=None,
+                   tune_seeds=range(2), tuned_cache=cache, echo=None)
+    assert res["policies"] == ["untouched", "schedule", "tuned-schedule", "oracle"]
+    assert res["tuned"]["tuned-schedule"]["protocol"] == chosen
+    y = {(r["policy"], r["seed"]): r["final_Y"] for r in res["episodes"]}
+    for seed in (10_000, 10_001):  # the oracle is the best of every candidate, seed by seed
+        assert y["oracle", seed] >= max(y[p, seed] for p in res["policies"][:3])
+    summary = (out / "summary.md").read_text()
+    assert f"| tuned-schedule = {chosen} | 2 |" in summary
+    assert "| oracle (upper bound) | 2 |" in summary
+    assert "not a policy but an upper bound" in summary
+    assert {(p["policy"], p["reference"]) for p in res["pairwise"]} >= {
+        ("oracle", "untouched"), ("oracle", "schedule"), ("oracle", "tuned-schedule"),
+        ("tuned-schedule", "schedule")}
+    with open(out / "oracle.csv") as f:
+        oracle = list(csv.DictReader(f))
+    assert [int(r["seed"]) for r in oracle] == [10_000, 10_001]
+    assert all(r["protocol"] in doc["scores"] for r in oracle)
+    with pytest.raises(ValueError, match="tune_seeds overlap the evaluation seeds"):
+        evaluate(ENV, [], episodes=2, out=out, env_kwargs=short, tune_seeds=[10_001],
+                 echo=None)
+    with pytest.raises(ValueError, match="the oracle is an upper bound, not a reference"):
+        evaluate(ENV, [], episodes=2, out=out, env_kwargs=short, references=["oracle"],
+                 echo=None)
+
+
+def test_tune_refuses_held_out_seeds_in_one_line(capsys):
+    from training import tune
+
+    with pytest.raises(SystemExit) as e:
+        tune.main([ENV, "--seed-base", "9990", "--seeds", "15"])
+    assert e.value.code == 2
+    assert capsys.readouterr().err == (
+        "error: tuning seeds 9990..10004: expected distinct training seeds in [0, 9999] "
+        "(held-out seeds start at 10000)\n")
+
+
+def test_evaluate_strains_against_the_tuned_constant_effort(tmp_path):
+    from training.evaluate import evaluate
+
+    kw = {"scene": "plain", "start_minutes": 10.0, "end_minutes": 30.0,
+          "decision_minutes": 10.0, "grid_shape": 4}
+    res = evaluate("strains_v0", ["constant-effort:2"], episodes=2, out=tmp_path, env_kwargs=kw,
+                   references=["default"], tune_seeds=range(2), tuned_cache=tmp_path / "c",
+                   echo=None)
+    assert res["policies"] == ["untouched", "tuned-effort", "constant-effort:2"]
+    assert res["tuned"]["tuned-effort"]["protocol"].startswith("constant-effort:")
+    assert res["tuned"]["tuned-effort"]["n_candidates"] == 5
