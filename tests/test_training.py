@@ -433,8 +433,8 @@ def test_tune_caches_the_choice_and_evaluate_pairs_against_tuned_and_oracle(tmp_
     assert [int(r["seed"]) for r in oracle] == [10_000, 10_001]
     assert all(r["protocol"] in doc["scores"] for r in oracle)
     with pytest.raises(ValueError, match="tune_seeds overlap the evaluation seeds"):
-        evaluate(ENV, [], episodes=2, out=out, env_kwargs=short, tune_seeds=[10_001],
-                 echo=None)
+        evaluate(ENV, ["tuned-schedule"], episodes=2, out=out, env_kwargs=short,
+                 tune_seeds=[10_001], echo=None)
     with pytest.raises(ValueError, match="the oracle is an upper bound, not a reference"):
         evaluate(ENV, [], episodes=2, out=out, env_kwargs=short, references=["oracle"],
                  echo=None)
@@ -462,3 +462,33 @@ def test_evaluate_strains_against_the_tuned_constant_effort(tmp_path):
     assert res["policies"] == ["untouched", "tuned-effort", "constant-effort:2"]
     assert res["tuned"]["tuned-effort"]["protocol"].startswith("constant-effort:")
     assert res["tuned"]["tuned-effort"]["n_candidates"] == 5
+
+
+def test_readme_supersuit_snippet_is_a_short_run_with_a_progress_bar(monkeypatch):
+    """The README's parameter-sharing snippet, run with PPO replaced by a recorder: its
+    rollouts (n_steps x agent slots) fit its budget several times over, it shows a
+    progress bar, and the budget is a minute's work here (~25 ms per agent step)."""
+    pytest.importorskip("supersuit")
+    import re
+    from pathlib import Path
+
+    import stable_baselines3
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```python\n(.*?)```", readme, flags=re.S)
+    snippet = next(b for b in blocks if "pettingzoo_env_to_vec_env_v1" in b)
+    seen = {}
+
+    class Recorder:
+        def __init__(self, policy, env, n_steps=2048, **kwargs):
+            seen.update(slots=env.num_envs, n_steps=n_steps)
+
+        def learn(self, total_timesteps, progress_bar=False, **kwargs):
+            seen.update(total=total_timesteps, progress_bar=progress_bar)
+            return self
+
+    monkeypatch.setattr(stable_baselines3, "PPO", Recorder)
+    exec(compile(snippet, "README.md", "exec"), {})
+    assert seen["progress_bar"] is True
+    assert seen["slots"] == 6 and seen["n_steps"] * seen["slots"] * 4 <= seen["total"]
+    assert seen["total"] <= 4_000

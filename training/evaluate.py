@@ -35,6 +35,19 @@ results do not depend on either.
 Policies are :func:`agents.make_agent` names (SB3 model files are pickles:
 trusted files only).
 
+**Tuned baselines and the oracle.**  ``tuned-schedule``, ``tuned-constant``,
+``tuned-flow-schedule`` (and ``tuned-effort`` on strains_v0) run the open-loop
+protocol of their family with the best mean return on the *training* seeds
+(``tune_seeds``, default 0..14; :mod:`agents.tuning`), read from the tuning
+cache or tuned on the spot (:func:`training.tune.ensure_choice`, which says
+so); their table rows read ``tuned-schedule = schedule:220``, and
+``results.json`` records the choice.  ``oracle`` (``oracle:FAMILY``) is, per
+evaluation seed, the best of the family's candidates on that very seed: an
+upper bound, labelled ``oracle (upper bound)`` and explained under the tables
+(per-seed choices in ``oracle.csv``).  ``references=None`` (or ``"default"``
+among them) are :func:`default_references`: untouched, the paper's protocol
+and the tuned baselines of the env's action mode.
+
 One episode loop, :func:`run_episode`, serves both kinds of env through an
 :class:`Episodes` adapter (:class:`GymEpisodes` for the Gymnasium envs,
 :class:`StrainEpisodes` for ``strains_v0``); the statistics and tables are
@@ -58,6 +71,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from agents.tuning import TRAIN_SEEDS, TUNED_AGENTS
 from conjugation_env.parallel import run_tasks
 from conjugation_env.sim.io import atomic_path, atomic_write_text
 
@@ -343,8 +357,6 @@ def _tuned_choices(env_id: str, policies: Sequence[str], env_kwargs: dict[str, A
                    ) -> dict[str, Any]:
     """The :class:`agents.tuning.Choice` of every tuned baseline among ``policies``
     (cached, or tuned now on the training seeds, :func:`training.tune.ensure_choice`)."""
-    from agents.tuning import TUNED_AGENTS
-
     from .tune import ensure_choice
 
     return {p: ensure_choice(env_id, TUNED_AGENTS[p], env_kwargs=env_kwargs, echo=echo,
@@ -390,7 +402,7 @@ def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
              env_kwargs: dict[str, Any] | None = None, workers: int = 1,
              references: Sequence[str] | None = (REFERENCE,),
              backend: str = "process", address: str | None = None,
-             tune_seeds: Sequence[int] = tuple(range(15)),
+             tune_seeds: Sequence[int] = TRAIN_SEEDS,
              tuned_cache: str | Path = "runs/tuned",
              echo: Callable[[str], Any] | None = print, progress: bool = False
              ) -> dict[str, Any]:
@@ -415,9 +427,9 @@ def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
     references = _references(env_id, env_kwargs, references)
     policies = list(dict.fromkeys([*references, *policies]))
     seeds = [seed_base + i for i in range(episodes)]
-    if set(tune_seeds) & set(seeds):
+    if any(p in TUNED_AGENTS for p in policies) and set(tune_seeds) & set(seeds):
         raise ValueError(f"tune_seeds overlap the evaluation seeds {seeds[0]}..{seeds[-1]}: "
-                         "tuning must use training seeds only")
+                         "a tuned baseline must be chosen on other (training) seeds")
     tuning = {"seeds": list(tune_seeds), "workers": workers, "cache_dir": tuned_cache,
               "backend": backend, "address": address}
     oracles = [p for p in policies if p == ORACLE or p.startswith(f"{ORACLE}:")]
@@ -440,7 +452,7 @@ def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
               "summary": summarise(rows, policies),
               "pairwise": pairwise(rows, policies, references)}
     out = Path(out)
-    table, ptable = _write_results(out, result)
+    _, ptable = _write_results(out, result)
     if echo is not None:
         echo(markdown_table(result["summary"], _labels(result)).rstrip())
         echo("")
