@@ -449,6 +449,10 @@ def test_tune_refuses_held_out_seeds_in_one_line(capsys):
     assert capsys.readouterr().err == (
         "error: tuning seeds 9990..10004: expected distinct training seeds in [0, 9999] "
         "(held-out seeds start at 10000)\n")
+    with pytest.raises(SystemExit):
+        tune.main(["conjugation_env/Nope-v0"])
+    err = capsys.readouterr().err
+    assert err.startswith("error: env id 'conjugation_env/Nope-v0': ") and err.count("\n") == 1
 
 
 def test_evaluate_strains_against_the_tuned_constant_effort(tmp_path):

@@ -60,15 +60,23 @@ Scores = dict[str, dict[str, list[float]]]
 def probe_env(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> Any:
     """An env of ``env_id`` (a Gymnasium id, or ``strains_v0``) built with ``env_kwargs``,
     to read its settings from (no episode is run; close it after)."""
+    import gymnasium
+
+    from conjugation_env.envs import ENV_IDS, make
+
     from .evaluate import STRAINS_IDS
 
-    if env_id in STRAINS_IDS:
-        from conjugation_env import strains_v0
+    try:
+        if env_id in STRAINS_IDS:
+            from conjugation_env import strains_v0
 
-        return strains_v0.parallel_env(**dict(env_kwargs or {}))
-    from conjugation_env.envs import make
-
-    return make(env_id, **dict(env_kwargs or {}))
+            return strains_v0.parallel_env(**dict(env_kwargs or {}))
+        return make(env_id, **dict(env_kwargs or {}))
+    except gymnasium.error.Error as e:
+        raise ValueError(f"env id {env_id!r}: {e}; expected one of {', '.join(ENV_IDS)}, "
+                         "strains_v0") from None
+    except TypeError as e:  # an unknown keyword argument
+        raise ValueError(f"env_kwargs {dict(env_kwargs or {})}: {e}") from None
 
 
 def _lookup_dirs(cache_dir: str | Path) -> list[Path]:
@@ -211,8 +219,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         env_kwargs = json.loads(args.env_kwargs)
         if not isinstance(env_kwargs, dict):
             raise ValueError(f"--env-kwargs {args.env_kwargs!r}: expected a JSON object")
-        if args.seeds < 1:
-            raise ValueError(f"--seeds {args.seeds}: expected an integer >= 1")
+        if args.seeds < 1 or args.workers < 1:
+            raise ValueError(f"--seeds {args.seeds} --workers {args.workers}: expected "
+                             "integers >= 1")
         seeds = range(args.seed_base, args.seed_base + args.seeds)
         choice = tune(args.env_id, args.family, env_kwargs=env_kwargs, seeds=seeds,
                       workers=args.workers, cache_dir=args.out)
