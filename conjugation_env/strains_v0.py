@@ -16,7 +16,10 @@ dead-strain handling, is :class:`conjugation_env.envs.strains.StrainsParallelEnv
 
     env = strains_v0.parallel_env(flat_obs=True, reward_mode="competitive")
     vec = strains_v0.sb3_vec_env(env, 4)              # black_death, one slot per agent, 4 copies
-    model = PPO("MlpPolicy", vec).learn(100_000)      # one policy for every strain
+    model = PPO("MlpPolicy", vec, n_steps=64).learn(100_000)  # one policy for every strain
+
+(24 slots: PPO's default ``n_steps`` 2048 would make one update 49 152 agent
+steps, about 17 minutes on a 2-core machine; ``n_steps=64`` updates every 1 536.)
 
 :func:`sb3_vec_env` is SuperSuit's ``concat_vec_envs_v1(pettingzoo_env_to_vec_env_v1(
 black_death(env)), n, base_class="stable_baselines3")`` with one repair: SuperSuit's

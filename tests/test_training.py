@@ -480,7 +480,7 @@ def test_readme_supersuit_snippet_is_a_short_run_with_a_progress_bar(monkeypatch
 
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
     blocks = re.findall(r"```python\n(.*?)```", readme, flags=re.S)
-    snippet = next(b for b in blocks if "pettingzoo_env_to_vec_env_v1" in b)
+    snippet = next(b for b in blocks if "sb3_vec_env" in b)
     seen = {}
 
     class Recorder:
@@ -496,3 +496,19 @@ def test_readme_supersuit_snippet_is_a_short_run_with_a_progress_bar(monkeypatch
     assert seen["progress_bar"] is True
     assert seen["slots"] == 6 and seen["n_steps"] * seen["slots"] * 4 <= seen["total"]
     assert seen["total"] <= 4_000
+
+
+def test_check_policy_refuses_tuned_and_oracle_names_that_do_not_fit_the_env():
+    """What the command line can check before any episode: a tuned baseline or oracle
+    needs a family that fits the env (no cached choice needed), "default" expands."""
+    from training.evaluate import check_policy
+
+    short = {"start_minutes": 10.0, "end_minutes": 30.0, "decision_minutes": 5.0}
+    for name in ("default", "tuned-schedule", "oracle", "oracle:schedule", "schedule:15"):
+        check_policy(ENV, name, short)
+    for name, msg in (("tuned-constant", "family='constant' needs an env that controls the flow"),
+                      ("oracle:effort", "family='effort' needs the strains_v0 env"),
+                      ("oracle:nope", "family='nope': expected one of schedule, constant"),
+                      ("nope", "unknown agent 'nope'")):
+        with pytest.raises(ValueError, match=msg):
+            check_policy(ENV, name, short)

@@ -85,8 +85,8 @@ from .comparison import (
     summarise,
 )
 
-__all__ = ["evaluate", "default_references", "run_episodes", "run_episode", "episodes_for",
-           "Episodes", "ORACLE",
+__all__ = ["evaluate", "default_references", "check_policy", "run_episodes", "run_episode",
+           "episodes_for", "Episodes", "ORACLE",
            "GymEpisodes", "StrainEpisodes", "summarise", "pairwise", "EVAL_SEED_BASE",
            "REFERENCE", "STRAINS_IDS", "SUMMARY_COLUMNS", "PAIRWISE_COLUMNS", "EPISODE_COLUMNS"]
 
@@ -350,6 +350,36 @@ def _references(env_id: str, env_kwargs: Mapping[str, Any] | None,
         raise ValueError(f"references={list(references or [])}: the oracle is an upper bound, "
                          "not a reference (list it under policies)")
     return out
+
+
+def check_policy(env_id: str, name: str, env_kwargs: Mapping[str, Any] | None = None
+                 ) -> None:
+    """Refuse, before any episode, a name :func:`evaluate` cannot run on ``env_id``
+    (ValueError, TypeError, gymnasium's or FileNotFoundError, one line): an agent is
+    built once; a tuned baseline or ``oracle[:FAMILY]`` needs a family that fits the
+    env (no cached choice needed: evaluate tunes); ``"default"`` checks
+    :func:`default_references`."""
+    from agents.tuning import candidates, default_family
+
+    from .tune import probe_env
+
+    if name == "default":
+        for ref in default_references(env_id, env_kwargs):
+            check_policy(env_id, ref, env_kwargs)
+        return
+    if name in TUNED_AGENTS or name == ORACLE or name.startswith(f"{ORACLE}:"):
+        env = probe_env(env_id, env_kwargs)
+        try:
+            family = TUNED_AGENTS.get(name) or name.partition(":")[2] or default_family(
+                env_id, env)
+            if family is None:
+                raise ValueError(f"{name}: no candidate family fits {env_id}; use "
+                                 "oracle:FAMILY")
+            candidates(env, family)
+        finally:
+            env.close()
+        return
+    episodes_for(env_id, name, env_kwargs).close()
 
 
 def _tuned_choices(env_id: str, policies: Sequence[str], env_kwargs: dict[str, Any] | None,
