@@ -512,3 +512,28 @@ def test_check_policy_refuses_tuned_and_oracle_names_that_do_not_fit_the_env():
                       ("nope", "unknown agent 'nope'")):
         with pytest.raises(ValueError, match=msg):
             check_policy(ENV, name, short)
+
+
+def test_the_cli_takes_tuned_baselines_the_oracle_and_a_tune_command(tmp_path, monkeypatch):
+    """``conjugation-env evaluate`` accepts ``oracle`` and the tuned names (it used to
+    refuse them as unknown agents) and compares with the default references;
+    ``conjugation-env tune`` forwards to training.tune, its refusals in one line."""
+    from click.testing import CliRunner
+
+    import training.evaluate
+    from conjugation_env.cli import main
+
+    seen = {}
+
+    def record(env_id, names, **kwargs):
+        seen.update(names=names, references=kwargs["references"])
+
+    monkeypatch.setattr(training.evaluate, "evaluate", record)
+    res = CliRunner().invoke(main, ["evaluate", ENV, "--policies", "oracle,tuned-schedule",
+                                    "--no-progress", "--out", str(tmp_path / "ev")])
+    assert res.exit_code == 0, res.output
+    assert seen == {"names": ["oracle", "tuned-schedule"], "references": ["default"]}
+    res = CliRunner().invoke(main, ["tune", ENV, "--seeds", "0"])
+    assert res.exit_code == 2
+    assert "error: --seeds 0 --workers 1: expected integers >= 1" in res.output
+    assert "usage: conjugation-env tune" in CliRunner().invoke(main, ["tune", "-h"]).output

@@ -19,7 +19,7 @@ import click
 
 from conjugation_env.cli import backend_options, check_output_folder
 
-__all__ = ["train", "evaluate"]
+__all__ = ["train", "evaluate", "tune"]
 
 #: Optional dependencies whose absence is reported in one line.
 _OPTIONAL = ("gymnasium", "pettingzoo", "supersuit", "stable_baselines3", "torch")
@@ -83,9 +83,10 @@ def train(args: tuple[str, ...]) -> None:
 @click.option("--env-kwargs", default="{}", show_default=True, help="JSON dict of env kwargs.")
 @click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
               help="Episode batches at a time (results do not depend on it).")
-@click.option("--references", default="untouched", show_default=True,
+@click.option("--references", default="default", show_default=True,
               help="Comma-separated baselines every policy is compared with, paired by seed "
-                   "(e.g. untouched,schedule or untouched,constant:0).")
+                   "(e.g. untouched,schedule or untouched,constant:0); 'default': untouched, "
+                   "the paper's protocol and the env's tuned baselines.")
 @backend_options
 @click.option("--progress/--no-progress", default=True, show_default=True,
               help="Show a progress bar (episodes done, per policy).")
@@ -136,7 +137,7 @@ def _check_policies(env_id: str, env_kwargs: dict[str, Any], names: list[str],
     import conjugation_env  # noqa: F401  (registers the ids)
     from conjugation_env.envs.registration import ENV_IDS
 
-    from .evaluate import REFERENCE, STRAINS_IDS, episodes_for
+    from .evaluate import REFERENCE, STRAINS_IDS, check_policy, episodes_for
 
     if env_id not in STRAINS_IDS and env_id not in gymnasium.registry:
         raise click.ClickException(f"ENV_ID {env_id!r}: no such env (known: "
@@ -149,7 +150,7 @@ def _check_policies(env_id: str, env_kwargs: dict[str, Any], names: list[str],
     for name in dict.fromkeys([*refs, *names]):
         option = "--policies" if name in names else "--references"
         try:
-            episodes_for(env_id, name, env_kwargs).close()
+            check_policy(env_id, name, env_kwargs)
         except FileNotFoundError:
             path = name.partition(":")[2]
             also = "" if path.endswith(".zip") else f" (nor {path}.zip)"
@@ -157,3 +158,17 @@ def _check_policies(env_id: str, env_kwargs: dict[str, Any], names: list[str],
                                        ) from None
         except (ValueError, TypeError, gymnasium.error.Error) as e:
             raise click.ClickException(f"{option} {name}: {e}") from None
+
+
+@click.command(context_settings={"ignore_unknown_options": True, "allow_extra_args": True,
+                                 "help_option_names": []})
+@click.argument("args", nargs=-1, type=click.UNPROCESSED)
+def tune(args: tuple[str, ...]) -> None:
+    """Choose the tuned open-loop baselines on training seeds: ENV_ID [--family F]
+    [--seeds N] [...] (conjugation-env tune -h)."""
+    from .tune import main as tune_main
+
+    with _needs_extras("tune"):
+        code = tune_main(list(args), prog="conjugation-env tune")
+    if code:
+        raise SystemExit(code)

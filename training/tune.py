@@ -199,9 +199,9 @@ def ensure_choice(env_id: str, family: str, *, env_kwargs: Mapping[str, Any] | N
                 cache_dir=cache_dir, backend=backend, address=address, progress=echo is not None)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, prog: str = "python -m training.tune") -> int:
     """The command line (see the module docstring)."""
-    ap = argparse.ArgumentParser(prog="python -m training.tune",
+    ap = argparse.ArgumentParser(prog=prog,
                                  description=__doc__.split("\n\n")[0])
     ap.add_argument("env_id", help="a Gymnasium id (conjugation_env/Mixing-v0) or strains_v0")
     ap.add_argument("--family", choices=list(FAMILIES), default=None,
