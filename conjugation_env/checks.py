@@ -48,12 +48,18 @@ def range_text(kind: str = "a finite number", lo: float | None = None,
     if interval or (lo is not None and hi is not None):
         left = "(" if lo_open or lo is None else "["
         right = ")" if hi_open or hi is None else "]"
-        lo_s = "-inf" if lo is None else f"{lo:g}"
-        hi_s = "inf" if hi is None else f"{hi:g}"
+        lo_s = "-inf" if lo is None else _bound_text(lo)
+        hi_s = "inf" if hi is None else _bound_text(hi)
         return f"{kind} in {left}{lo_s}, {hi_s}{right}"
     if hi is None:
-        return f"{kind} {'>' if lo_open else '>='} {lo:g}"
-    return f"{kind} {'<' if hi_open else '<='} {hi:g}"
+        return f"{kind} {'>' if lo_open else '>='} {_bound_text(lo)}"
+    return f"{kind} {'<' if hi_open else '<='} {_bound_text(hi)}"
+
+
+def _bound_text(bound: float) -> str:
+    """A range's end as written: an int exactly (``9223372036854775807``), a float short
+    (``1e+06``)."""
+    return str(bound) if isinstance(bound, (int, np.integer)) else f"{bound:g}"
 
 
 def choice_text(choices: Sequence[Any]) -> str:

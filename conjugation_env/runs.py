@@ -30,7 +30,8 @@ from dataclasses import dataclass, field
 from os import PathLike
 from typing import Any
 
-from .sim.params import Parameters
+from .checks import integer, number
+from .sim.params import MAX_MINUTES, Parameters
 from .sim.scene import Scene, load_scene
 from .sim.simulator import Simulator
 
@@ -62,6 +63,12 @@ class RunSpec:
     :meth:`Parameters.from_mapping`); ``seed``: the simulator's seed;
     ``minutes``: simulated minutes to run (default: the scene's ``minutes``);
     ``mix_at``: mixing times (simulated minutes), on top of the scene's own.
+
+    A bad value raises :class:`ValueError` naming it: ``minutes`` must be a finite
+    number in (0, :data:`~conjugation_env.sim.params.MAX_MINUTES`] (1e6), each mix time
+    in [0, MAX_MINUTES], ``seed`` an integer >= 0; and the run at most
+    :data:`~conjugation_env.sim.params.MAX_ITERATIONS` iterations
+    (:meth:`end_iteration`).
     """
 
     scene: str | PathLike | Scene
@@ -70,22 +77,37 @@ class RunSpec:
     minutes: float | None = None
     mix_at: Sequence[float] = ()
 
+    def __post_init__(self) -> None:
+        integer("seed", self.seed, lo=0)
+        if self.minutes is not None:
+            number("minutes", self.minutes, lo=0.0, lo_open=True, hi=MAX_MINUTES,
+                   unit="simulated minutes", interval=True)
+        if isinstance(self.mix_at, (str, bytes)) or not isinstance(self.mix_at, Iterable):
+            raise ValueError(f"mix_at={self.mix_at!r}: expected a list of simulated minutes")
+        for k, m in enumerate(self.mix_at):
+            number(f"mix_at[{k}]", m, lo=0.0, hi=MAX_MINUTES, unit="simulated minutes",
+                   interval=True)
+
     def load_scene(self) -> Scene:
         """The scene (loaded if named)."""
         return self.scene if isinstance(self.scene, Scene) else load_scene(self.scene)
 
     def simulator(self, scene: Scene | None = None) -> Simulator:
-        """A fresh simulator at iteration 0, its extra mixes scheduled."""
+        """A fresh simulator at iteration 0, its extra mixes scheduled (a
+        :class:`ValueError` if the run would be too long, see :meth:`end_iteration`)."""
         scene = scene if scene is not None else self.load_scene()
         sim = Simulator(scene, scene.build_parameters(self.overrides), seed=self.seed)
+        self.end_iteration(sim)
         for m in self.mix_at:
             sim.schedule_mix(m)
         return sim
 
     def end_iteration(self, sim: Simulator) -> int:
-        """The iteration at which the run ends."""
+        """The iteration at which the run ends (a
+        :class:`~conjugation_env.sim.params.ParameterError` if that is more than
+        :data:`~conjugation_env.sim.params.MAX_ITERATIONS`)."""
         minutes = sim.scene.minutes if self.minutes is None else self.minutes
-        return sim.params.minutes_to_iterations(minutes)
+        return sim.params.minutes_to_iterations(minutes, name="minutes")
 
 
 @dataclass

@@ -41,18 +41,21 @@ from typing import Any
 import numpy as np
 
 from ..checks import integer, number
-from ..sim.params import Parameters
+from ..sim.params import MAX_MINUTES, Parameters
 from ..sim.scene import Scene, load_scene
 from ..sim.simulator import Simulator
 from .observation import capacity
 
 __all__ = ["EpisodeEngine", "EngineSettings", "TimeGrid", "decision_count",
-           "seeded_generator", "CACHE_SIZE", "SEED_LIMIT"]
+           "seeded_generator", "CACHE_SIZE", "SEED_LIMIT", "MAX_DECISIONS"]
 
 #: Reset cache entries (pre-grown states) kept per env.
 CACHE_SIZE = 32
 #: Simulator seeds are drawn from [0, SEED_LIMIT).
 SEED_LIMIT = 2**31 - 1
+#: The most decisions an episode may have (its time grid holds one target each; the
+#: shipped envs have 22 to 25).
+MAX_DECISIONS = 100_000
 
 _State = tuple[dict, dict]
 
@@ -119,16 +122,28 @@ class TimeGrid:
 
 def _episode_minutes(scene: Scene, params: Parameters, decision_minutes: Any,
                      start_minutes: Any, end_minutes: Any) -> tuple[float, float, float]:
-    """``(decision, start, end)`` in simulated minutes, validated; errors name the kwarg."""
+    """``(decision, start, end)`` in simulated minutes, validated; errors name the kwarg.
+
+    Start and end are at most :data:`~conjugation_env.sim.params.MAX_MINUTES`, the
+    episode at most :data:`MAX_DECISIONS` decisions (checked before the grid is built)
+    and :data:`~conjugation_env.sim.params.MAX_ITERATIONS` iterations long."""
     decision = number("decision_minutes", decision_minutes, lo=0.0, lo_open=True,
                       unit="simulated minutes")
     ipm = params.iterations_per_minute
     if decision * ipm < 1.0:
         raise ValueError(f"decision_minutes={decision_minutes!r}: expected at least one "
                          f"iteration ({1.0 / ipm:.4g} simulated minutes)")
-    start = number("start_minutes", start_minutes, lo=0.0, unit="simulated minutes")
+    start = number("start_minutes", start_minutes, lo=0.0, hi=MAX_MINUTES,
+                   unit="simulated minutes")
     end = number("end_minutes", scene.minutes if end_minutes is None else end_minutes,
-                 lo=start, lo_open=True, unit="simulated minutes, after start_minutes")
+                 lo=start, lo_open=True, hi=MAX_MINUTES,
+                 unit="simulated minutes, after start_minutes")
+    params.minutes_to_iterations(end, name="end_minutes")  # at most MAX_ITERATIONS
+    n = decision_count(start, end, decision)
+    if n > MAX_DECISIONS:
+        raise ValueError(f"decision_minutes={decision_minutes!r} from start_minutes={start:g} "
+                         f"to end_minutes={end:g} is {n} decisions: expected at most "
+                         f"{MAX_DECISIONS} per episode")
     return decision, start, end
 
 

@@ -23,7 +23,26 @@ from typing import Any
 
 from ..checks import boolean, choice, choice_text, integer, number, range_text
 
-__all__ = ["ParameterError", "Parameters", "PARAMETER_TABLE", "ACCURACY_PRESETS"]
+__all__ = ["ParameterError", "Parameters", "PARAMETER_TABLE", "ACCURACY_PRESETS", "INT64_MAX",
+           "MAX_MINUTES", "MAX_ITERATIONS", "MAX_SUBSTEPS", "MAX_COUNT"]
+
+# --- limits (docs/model.md, "Limits"): what one run may ask for, with headroom over
+# every shipped scene, env and validation experiment --------------------------------
+#: The largest value an int64 array holds (counters, ids, iterations).
+INT64_MAX = 2**63 - 1
+#: The most simulated minutes a run, an episode or a mix time may reach (shipped scenes:
+#: at most 1500).
+MAX_MINUTES = 1e6
+#: The most iterations a run or episode may take; also the upper bound of the
+#: iteration-count parameters ``growth_speed`` and ``c_time`` (a longer period never
+#: comes round within a run).
+MAX_ITERATIONS = 10**9
+#: The most physics substeps (or program integration steps) one iteration may take:
+#: the budget that ``substeps``, ``network_substeps`` and the automatic substepping
+#: for flow, stiff pili and the program ODE must stay within (shipped settings: 16).
+MAX_SUBSTEPS = 10_000
+#: The largest count parameter: initial cells of a population, touching shapes.
+MAX_COUNT = 10**6
 
 
 class ParameterError(ValueError):
@@ -55,11 +74,13 @@ class Parameters:
                        "at 2*length; at least 2*width (2*width: round at birth)",
                        "lattice units", lo=0.0, lo_open=True)
     growth_speed: int = _p(30, "Iterations between elongation events (one "
-                           "lattice unit gained per event)", "iterations", lo=1)
+                           "lattice unit gained per event)", "iterations", lo=1,
+                           hi=MAX_ITERATIONS)
     real_Gt: float = _p(100.0, "Real doubling time of the studied cells",
                         "minutes", lo=0.0, lo_open=True)
     max_overlap: int = _p(5, "Pressure tolerance: a cell touching this many "
-                          "shapes or more delays its growth", "touching shapes", lo=1)
+                          "shapes or more delays its growth", "touching shapes", lo=1,
+                          hi=MAX_COUNT)
     compression_guard: bool = _p(
         True, "Whether the compression guard (max_compression, "
         "compression_transmission) also delays growth (the paper and the reference code "
@@ -97,7 +118,8 @@ class Parameters:
     p_t2: float = _p(0.05, "Same, for a transconjugant that got the plasmid "
                      "from a transconjugant", "probability", lo=0.0, hi=1.0)
     c_time: int = _p(10, "Duration of a conjugation (pilus lifetime); the "
-                     "paper's validation uses 450", "iterations", lo=1)
+                     "paper's validation uses 450", "iterations", lo=1,
+                     hi=MAX_ITERATIONS)
     transconjugants_donate: bool = _p(True, "Whether transconjugants act as new "
                                       "donors (False: only original donors "
                                       "transfer, as in the mixing experiment)", "")
@@ -106,12 +128,15 @@ class Parameters:
                               "ODE time units per Gt", lo=0.0, lo_open=True)
     network_substeps: int = _p(1, "Least number of RK4 steps per iteration for the "
                                "program ODE (more are taken automatically to stay "
-                               "below the program's max_step)", "steps", lo=1, paper=False)
+                               "below the program's max_step)", "steps", lo=1, hi=MAX_SUBSTEPS,
+                               paper=False)
     # --- initial populations ---------------------------------------------
     number_donors: int = _p(20, "Initial number of donor cells (used by scene "
-                            "populations that give no count)", "cells", lo=0)
+                            "populations that give no count)", "cells", lo=0,
+                            hi=MAX_COUNT)
     number_recipients: int = _p(20, "Initial number of recipient cells (used by "
-                                "scene populations that give no count)", "cells", lo=0)
+                                "scene populations that give no count)", "cells",
+                                lo=0, hi=MAX_COUNT)
     # --- pilus (damped spring) -------------------------------------------
     spring_rest_length: float = _p(10.0, "Rest length of the pilus spring",
                                    "lattice units", lo=0.0)
@@ -143,7 +168,8 @@ class Parameters:
     pymunk_steps: float = _p(0.2, "Physics time step of one iteration (dt)",
                              "pymunk time units", lo=0.0, lo_open=True)
     pymunk_clock_ticks: int = _p(50, "Frames per second of rendered movies "
-                                 "(the reference's display clock)", "frames/s", lo=1)
+                                 "(the reference's display clock)", "frames/s", lo=1,
+                                 hi=1000)
     bac_mass: float = _p(10.0, "Mass of a cell at birth length (constant "
                          "density: mass grows with area)", "mass units",
                          lo=0.0, lo_open=True)
@@ -166,9 +192,11 @@ class Parameters:
         "reference's pipe and surface statistics best (4 to 6 do alike, 3 and below "
         "do not)", "", lo=0.0, lo_open=True, paper=False)
     iterations: int = _p(10, "Contact-solver iterations per physics step "
-                         "(pymunk Space.iterations)", "", lo=1, paper=False)
+                         "(pymunk Space.iterations)", "", lo=1, hi=1000,
+                         paper=False)
     substeps: int = _p(1, "Physics substeps per iteration (each of "
-                       "pymunk_steps/substeps)", "", lo=1, paper=False)
+                       "pymunk_steps/substeps)", "", lo=1,
+                       hi=MAX_SUBSTEPS, paper=False)
     solver_mode: str = _p("baseline", "pymunk contact solver: 'baseline' or "
                           "'auto' (SIMD, pymunk >= 7.4)", "",
                           choices=("baseline", "auto"), paper=False)
@@ -194,6 +222,10 @@ class Parameters:
                 f"{2 * self.width:g}: a cell is at least as long as it is wide; at "
                 "length = 2*width it is round at birth and grows into a rod "
                 "(accepted: length in [2*width, inf))")
+        if not math.isfinite(self.iterations_per_minute):
+            raise ParameterError(
+                f"real_Gt={self.real_Gt:g} gives {self.iterations_per_minute} iterations per "
+                "minute (length*growth_speed/real_Gt): expected a finite number")
         if self.bac_friction == 0 and self.wall_friction != 0:
             raise ParameterError(
                 f"wall_friction={self.wall_friction:g} needs bac_friction > 0: pymunk "
@@ -222,9 +254,21 @@ class Parameters:
         """ODE time integrated per iteration: ``network_steps / Gt``."""
         return self.network_steps / self.Gt
 
-    def minutes_to_iterations(self, minutes: float) -> int:
-        """Number of whole iterations in ``minutes`` simulated minutes."""
-        return int(round(minutes * self.iterations_per_minute))
+    def minutes_to_iterations(self, minutes: float, name: str = "minutes") -> int:
+        """Number of whole iterations in ``minutes`` simulated minutes.
+
+        Raises :class:`ParameterError` naming ``name`` unless ``minutes`` is a finite
+        number in [0, :data:`MAX_MINUTES`] that is at most :data:`MAX_ITERATIONS`
+        iterations."""
+        minutes = number(name, minutes, lo=0.0, hi=MAX_MINUTES, unit="simulated minutes",
+                         interval=True, error=ParameterError)
+        iterations = minutes * self.iterations_per_minute
+        if not iterations <= MAX_ITERATIONS:
+            raise ParameterError(
+                f"{name}={minutes:g} simulated minutes is {iterations:.4g} iterations "
+                f"({self.iterations_per_minute:.4g} per minute = length*growth_speed/real_Gt)"
+                f": expected at most {MAX_ITERATIONS} iterations")
+        return int(round(iterations))
 
     # --- construction -------------------------------------------------
     @classmethod

@@ -16,6 +16,13 @@ each iteration takes:
   old, and a jump from 13 substeps to 1 kicked resting cells 13-fold
   (measured: 0.73 cell widths of overlap at 10x flow).
 
+**Budget.**  No iteration takes more than :data:`~.params.MAX_SUBSTEPS` (10 000)
+substeps (the shipped scenes take at most 16, at 10x the traps' flow).  What would
+need more is refused by name: parameters whose pili need more (``pymunk_steps``,
+``spring_stiffness``, ``bac_mass``) when the simulator is built, a flow strength whose
+fluid alone needs more when it is set (:class:`~.params.ParameterError`), and an
+iteration whose cells move that fast at run time (:class:`SubstepBudgetError`).
+
 **Rest.**  With damping below 1 and nothing moving the cells, resting
 velocities and the contact impulses that warm-start them decay geometrically
 (damping 0.3: a factor 0.786 per iteration) into subnormal floats, on which
@@ -37,18 +44,24 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..checks import number
+from .params import MAX_SUBSTEPS, ParameterError
 
 if TYPE_CHECKING:
     from .flow import FlowField
     from .simulator import Simulator
 
-__all__ = ["Physics", "REST_SPEED", "rest_interval"]
+__all__ = ["Physics", "REST_SPEED", "rest_interval", "SubstepBudgetError"]
 
 #: Speeds below this are set to exactly 0 (lattice units per pymunk time unit).
 REST_SPEED = 1e-15
 #: The most iterations between two rest passes.
 REST_EVERY_MAX = 256
 _SMALLEST_NORMAL = 2.2250738585072014e-308
+
+
+class SubstepBudgetError(RuntimeError):
+    """An iteration's cells move so fast that its physics would need more than
+    :data:`~.params.MAX_SUBSTEPS` substeps."""
 
 
 def rest_interval(damping: float, dt: float) -> int:
@@ -78,7 +91,7 @@ class Physics:
             from .flow import FlowField
 
             self.flow_field = FlowField.for_scene(sim.scene, p.flow_grid)
-            self.set_flow_strength(p.flow_strength)
+            self.set_flow_strength(p.flow_strength, name="flow_strength")
         self._substeps_now = p.substeps
         #: Substeps of the last physics step: the next one takes at least half as many.
         self.last_substeps = p.substeps
@@ -99,19 +112,35 @@ class Physics:
             return p.substeps
         m_red = 0.5 * p.bac_mass
         h_max = 0.5 * 2.0 * math.sqrt(m_red / p.spring_stiffness)
-        return max(p.substeps, math.ceil(p.pymunk_steps / h_max - 1e-12))
+        need = p.pymunk_steps / h_max - 1e-12
+        if not need <= MAX_SUBSTEPS:
+            raise ParameterError(
+                f"pymunk_steps={p.pymunk_steps:g} with spring_stiffness="
+                f"{p.spring_stiffness:g} and bac_mass={p.bac_mass:g}: a pilus would need "
+                f"{need:.4g} physics substeps per iteration (stable while spring_stiffness "
+                f"< bac_mass/2*(2/h)**2); expected at most {MAX_SUBSTEPS} (MAX_SUBSTEPS)")
+        return max(p.substeps, math.ceil(need))
 
     @property
     def flow_scale(self) -> float:
         """Fluid velocity per unit of the field, in lattice units per physics time unit."""
         return self._flow_scale
 
-    def set_flow_strength(self, strength: float) -> None:
-        """Set the mean inlet speed (lattice units per minute); takes effect at once."""
+    def set_flow_strength(self, strength: float, name: str = "flow strength") -> None:
+        """Set the mean inlet speed (lattice units per minute); takes effect at once.
+        ``name`` names the value in errors (the parameter is ``flow_strength``)."""
         if self.flow_field is None:
             raise ValueError("this scene has no flow effect")
-        strength = number("flow strength", strength, lo=0.0, unit="lattice units per minute")
+        strength = number(name, strength, lo=0.0, unit="lattice units per minute")
         p = self.sim.params
+        # the fluid's fastest point moves this far per iteration, in width/2 per substep
+        need = self.flow_field.max_speed * strength / p.iterations_per_minute / (0.5 * p.width)
+        if not need <= MAX_SUBSTEPS:
+            top = MAX_SUBSTEPS * 0.5 * p.width * p.iterations_per_minute / self.flow_field.max_speed
+            raise ParameterError(
+                f"{name}={strength:g}: the fluid would need {need:.4g} physics substeps "
+                f"per iteration; expected at most {MAX_SUBSTEPS} (MAX_SUBSTEPS): a flow "
+                f"strength in [0, {top:.6g}] (lattice units per minute) in this scene")
         self.flow_strength = strength
         self._flow_scale = strength / (p.iterations_per_minute * p.pymunk_steps)
 
@@ -152,7 +181,14 @@ class Physics:
         centre = np.sqrt(np.maximum((fluid * fluid).sum(axis=1), (v * v).sum(axis=1)))
         tips = np.abs(world.angular_velocities()) * (0.5 * (p.length + sim.cells.elongation))
         fastest = float((centre + tips).max())
-        need = math.ceil(fastest * p.pymunk_steps / (0.5 * p.width))
+        need = fastest * p.pymunk_steps / (0.5 * p.width)
+        if not need <= MAX_SUBSTEPS:
+            raise SubstepBudgetError(
+                f"iteration {sim.iteration}: a cell moves {fastest:.4g} lattice units per "
+                f"time unit, which would need {need:.4g} physics substeps; expected at most "
+                f"{MAX_SUBSTEPS} per iteration (MAX_SUBSTEPS): lower the flow strength or "
+                "pymunk_steps")
+        need = math.ceil(need)
         if need > self._substeps_now:
             self._substeps_now = need
 

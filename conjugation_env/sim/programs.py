@@ -24,6 +24,8 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
+from .params import MAX_SUBSTEPS, ParameterError
+
 if TYPE_CHECKING:
     from .simulator import Simulator
 
@@ -213,11 +215,22 @@ class StochasticTwoComponentOscillator(TwoComponentOscillator):
 class ProgramStage:
     """Stage 2 of the iteration: integrate the program of every plasmid carrier by
     ``network_steps/Gt`` ODE time units (RK4, at least ``network_substeps`` steps
-    and as many more as the program's ``max_step`` needs)."""
+    and as many more as the program's ``max_step`` needs, at most
+    :data:`~.params.MAX_SUBSTEPS`: more is refused by name when the stage is built)."""
 
     def __init__(self, sim: Simulator) -> None:
         self.sim = sim
-        p = sim.params
+        p, max_step = sim.params, sim.program.max_step
+        if max_step is not None and not max_step > 0:
+            raise ValueError(f"{type(sim.program).__name__}.max_step={max_step!r}: expected "
+                             "a finite number > 0 (ODE time units) or None")
+        need = 0.0 if max_step is None else p.program_dt / max_step
+        if not need <= MAX_SUBSTEPS:
+            raise ParameterError(
+                f"network_steps={p.network_steps:g} per Gt={p.Gt:g} iterations is "
+                f"{p.program_dt:.4g} ODE time units per iteration: the program would need "
+                f"{need:.4g} steps of at most max_step={max_step:g} per iteration; expected "
+                f"at most {MAX_SUBSTEPS} (MAX_SUBSTEPS)")
         self.substeps = sim.program.substeps(p.program_dt, p.network_substeps)
 
     def __call__(self) -> None:

@@ -6,7 +6,7 @@ A scene file is TOML (``.toml``) or YAML (``.yaml``/``.yml``, read with
 ``name``, ``description``
     Identification (``name`` defaults to the file stem).
 ``minutes``
-    Default duration of a run (simulated minutes).
+    Default duration of a run (simulated minutes, at most 1e6, ``MAX_MINUTES``).
 ``effects``
     The effects the scene uses, from :data:`EFFECTS`.  Only those are built
     and stepped.
@@ -69,7 +69,7 @@ from typing import Any
 from ..checks import choice, integer, number
 from ..loader import SUFFIXES, load_mapping
 from .cells import DONOR, RECIPIENT, ROLE_NAMES, TRANSCONJUGANT
-from .params import ParameterError, Parameters
+from .params import MAX_COUNT, MAX_MINUTES, ParameterError, Parameters
 
 __all__ = ["EFFECTS", "SceneError", "Wall", "Obstacle", "OpenBoundary", "FlowSpec", "Population",
            "Scene", "load_scene", "shipped_scenes", "scene_from_mapping"]
@@ -352,7 +352,7 @@ def _population(scene: str, where: str, raw: Any, width: float, height: float
     role_name = _choice(scene, where + ".role", p.get("role", "recipient"), ROLE_NAMES)
     count = p.get("count")
     if count is not None:
-        count = integer(where + ".count", count, lo=0, unit="cells",
+        count = integer(where + ".count", count, lo=0, hi=MAX_COUNT, unit="cells",
                         context=f"scene {scene!r}", error=SceneError)
     if "region" not in p:
         raise _err(scene, where, "a population needs a region [x0, y0, x1, y1]")
@@ -433,7 +433,7 @@ def scene_from_mapping(data: Mapping[str, Any], name: str = "scene",
     name, data = _with_variant(data, name, variant)
     description = str(data.get("description", ""))
     minutes = _number(name, "minutes", data.get("minutes", 300), lo=0, lo_open=True,
-                      unit="simulated minutes")
+                      hi=MAX_MINUTES, unit="simulated minutes")
     effects = _effects(name, data.get("effects", list(EFFECTS[:3])))
     width, height, axis, opens = _domain(name, data.get("domain", {}))
     if "washout" in effects and not opens:
@@ -448,7 +448,8 @@ def scene_from_mapping(data: Mapping[str, Any], name: str = "scene",
     regions = _regions(name, data.get("regions", {}), width, height)
     program = _program(name, data.get("program"), effects)
     flow = _flow(name, data, effects, width, height)
-    mix_at = tuple(_number(name, f"mix_at[{i}]", m, lo=0, unit="simulated minutes")
+    mix_at = tuple(_number(name, f"mix_at[{i}]", m, lo=0, hi=MAX_MINUTES,
+                           unit="simulated minutes")
                    for i, m in enumerate(_list(name, "mix_at", data.get("mix_at", []))))
     out = _table(name, "outputs", data.get("outputs", {}), {"metrics_interval"})
     metrics_interval = _number(name, "outputs.metrics_interval",

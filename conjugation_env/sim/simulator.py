@@ -252,10 +252,12 @@ class Simulator:
     def set_flow_strength(self, strength: float) -> None:
         """Set the mean inlet speed (lattice units per minute); takes effect at once.
 
-        Any finite strength >= 0 is accepted: when the flow would carry any point
-        of a cell further than half a cell radius (``width / 2``) in a physics
-        substep, that iteration's physics is split into more substeps
-        automatically (see :mod:`.physics` and :attr:`substeps_taken`).
+        Any finite strength >= 0 is accepted up to the substep budget: when the flow
+        would carry any point of a cell further than half a cell radius (``width / 2``)
+        in a physics substep, that iteration's physics is split into more substeps
+        automatically (see :mod:`.physics` and :attr:`substeps_taken`); a strength
+        whose fluid alone would need more than
+        :data:`~.params.MAX_SUBSTEPS` per iteration is a ``ParameterError``.
         """
         self.physics.set_flow_strength(strength)
 
@@ -302,8 +304,8 @@ class Simulator:
 
     def schedule_mix(self, minutes: float) -> None:
         """Mix (see :meth:`mix`) when simulated time reaches ``minutes``."""
-        minutes = number("mix time", minutes, lo=0.0, unit="minutes")
-        at = self.params.minutes_to_iterations(minutes)
+        at = self.params.minutes_to_iterations(minutes, name="mix time")
+        minutes = float(minutes)
         if at < self.iteration:
             raise ValueError(f"mix time={minutes:g} min is in the past (now {self.minutes:g})")
         self.mixing.add(at)

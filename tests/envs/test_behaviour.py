@@ -178,7 +178,7 @@ def test_plain_numbers_are_accepted_as_box_actions():
     ({"mix_budget": 1.5}, "mix_budget=1.5"),
     ({"grid_shape": 3}, r"grid_shape=3: expected .* in \[4, 512\]"),
     ({"grid_shape": (36, 2)}, "grid_shape"),
-    ({"start_minutes": -1.0}, "start_minutes=-1.0: expected a finite number >= 0"),
+    ({"start_minutes": -1.0}, "start_minutes=-1.0: expected a finite number in \\[0, 1e\\+06\\]"),
     ({"start_minutes": 100.0, "end_minutes": 50.0}, "end_minutes=50.0"),
     ({"mix_cost": -0.1}, "mix_cost=-0.1"),
     ({"flow_cost": float("nan")}, "flow_cost=nan"),

@@ -101,8 +101,8 @@ def test_a_pickled_engine_continues_alike():
 
 @pytest.mark.parametrize("kwargs,match", [
     ({"decision_minutes": 0}, r"decision_minutes=0: expected a finite number > 0"),
-    ({"start_minutes": -1.0}, r"start_minutes=-1.0: expected a finite number >= 0"),
-    ({"end_minutes": 5.0}, r"end_minutes=5.0: expected a finite number > 10"),
+    ({"start_minutes": -1.0}, r"start_minutes=-1.0: expected a finite number in \[0, 1e\+06\]"),
+    ({"end_minutes": 5.0}, r"end_minutes=5.0: expected a finite number in \(10, 1e\+06\]"),
     ({"cache_size": 2.0}, r"cache_size=2.0: expected an integer >= 0"),
     ({"initial_states": 0}, r"initial_states=0: expected an integer >= 1"),
     ({"parameters": [("p_d", 1)]}, r"parameters=.*expected a mapping"),

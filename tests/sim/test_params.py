@@ -42,9 +42,9 @@ def test_probability_outside_unit_interval(name, value):
     ("width", 0, "(0, inf"), ("width", -2.0, "(0, inf"), ("length", -1, "(0, inf"),
     ("pymunk_steps", 0, "(0, inf"), ("real_Gt", 0, "(0, inf"),
     ("bac_mass", 0.0, "(0, inf"), ("network_steps", 0, "(0, inf"),
-    ("growth_speed", 0, "[1, inf"), ("c_time", 0, "[1, inf"),
-    ("max_overlap", 0, "[1, inf"), ("spring_stiffness", -1, "[0, inf"),
-    ("number_donors", -1, "[0, inf"), ("damping", 0.0, "(0, 1]")])
+    ("growth_speed", 0, "[1, 1000000000]"), ("c_time", 0, "[1, 1000000000]"),
+    ("max_overlap", 0, "[1, 1000000]"), ("spring_stiffness", -1, "[0, inf"),
+    ("number_donors", -1, "[0, 1000000]"), ("damping", 0.0, "(0, 1]")])
 def test_non_positive_sizes_and_times(name, value, text):
     _refused(name, text, **{name: value})
 
@@ -69,7 +69,7 @@ def test_wrong_type(name, value, text):
 
 
 @pytest.mark.parametrize("name, value, text", [("width", 0, "(0, inf)"),
-                                               ("growth_speed", 0, "[1, inf)")])
+                                               ("spring_stiffness", -1, "[0, inf)")])
 def test_unbounded_range_is_written_open(name, value, text):
     """inf is refused, so an unbounded end reads '(0, inf)', not '(0, inf]'."""
     _refused(name, text, **{name: value})
@@ -79,7 +79,7 @@ def test_message_names_the_value_the_range_and_the_unit():
     assert _refused("p_d", None, p_d=1.5) == (
         "p_d=1.5: expected a finite number in [0, 1] (probability)")
     assert _refused("growth_speed", None, growth_speed=2.5) == (
-        "growth_speed=2.5: expected an integer in [1, inf) (iterations)")
+        "growth_speed=2.5: expected an integer in [1, 1000000000] (iterations)")
 
 
 def test_integral_floats_and_ints_are_normalised():

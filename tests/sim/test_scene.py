@@ -111,7 +111,7 @@ def test_other_errors_name_the_key(change, words):
 
 @pytest.mark.parametrize("change, text", [
     (lambda d: d.update(minutes=-5),
-     "scene 'test': minutes=-5: expected a finite number > 0 (simulated minutes)"),
+     "scene 'test': minutes=-5: expected a finite number in (0, 1e+06] (simulated minutes)"),
     (lambda d: d["walls"][0].update(radius=0),
      "walls[0].radius=0: expected a finite number > 0 (lattice units)"),
     (lambda d: d["populations"][1].update(region=[180, 20, "x", 80]),
