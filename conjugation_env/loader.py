@@ -21,7 +21,7 @@ from typing import Any
 
 import yaml
 
-__all__ = ["SUFFIXES", "MAX_DEPTH", "MAX_VALUES", "load_mapping", "parse_mapping"]
+__all__ = ["SUFFIXES", "MAX_DEPTH", "MAX_VALUES", "load_mapping", "parse_mapping", "check_size"]
 
 #: File suffixes and their formats.
 SUFFIXES = {".toml": "TOML", ".yaml": "YAML", ".yml": "YAML"}
@@ -51,11 +51,11 @@ def parse_mapping(text: str, suffix: str, label: str,
     if not isinstance(data, Mapping):
         raise error(f"{label}: expected a table at the top level, got "
                     f"{type(data).__name__}")
-    _check_size(data, label, error)
+    check_size(data, label, error)
     return data
 
 
-def _check_size(data: Any, label: str, error: type[Exception]) -> None:
+def check_size(data: Any, label: str, error: type[Exception]) -> None:
     """Raise ``error`` if ``data`` nests deeper than :data:`MAX_DEPTH` levels or holds
     more than :data:`MAX_VALUES` values (walked without recursion, so a YAML
     structure that contains itself ends at the depth limit)."""

@@ -55,7 +55,15 @@ from .pili import Pili
 from .placement import PlacementError, place_populations
 from .programs import PROGRAMS, Program, ProgramStage
 from .scene import Scene, SceneError, scene_from_mapping
-from .state import FORMAT, FORMAT_VERSION, SnapshotError, check_format, jsonable
+from .state import (
+    FORMAT,
+    FORMAT_VERSION,
+    SnapshotError,
+    check_format,
+    check_header,
+    check_state,
+    jsonable,
+)
 from .washout import WashOut
 from .world import World
 
@@ -445,9 +453,10 @@ class Simulator:
                    program: Program | None = None, label: str = "state") -> Simulator:
         """A simulator continuing from ``(meta, arrays)`` of :meth:`to_state`.
 
-        Raises :class:`~.state.SnapshotError` (naming ``label``) if they are
-        incompatible or inconsistent.  ``program``: the intracellular program
-        instance, if its class is not registered in :data:`~.programs.PROGRAMS`.
+        Raises :class:`~.state.SnapshotError` (naming ``label`` and the field) if they
+        are incompatible or inconsistent: every field is checked first (see
+        :mod:`.state`).  ``program``: the intracellular program instance, if its class
+        is not registered in :data:`~.programs.PROGRAMS`.
         """
         check_format(meta, label)
         try:
@@ -462,14 +471,25 @@ class Simulator:
     @classmethod
     def _from_checked_state(cls, meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
                             program: Program | None, label: str) -> Simulator:
-        scene = scene_from_mapping(meta["scene"], name=meta["scene_name"])
+        check_header(meta, label)
+        try:
+            scene = scene_from_mapping(meta["scene"], name=meta["scene_name"])
+        except SceneError as e:
+            raise SnapshotError(f"{label}: scene: {e}") from None
         scene = dataclasses.replace(scene, name=meta["scene_name"])
-        params = Parameters.from_mapping(meta["parameters"])
+        try:
+            params = Parameters.from_mapping(meta["parameters"])
+        except ParameterError as e:
+            raise SnapshotError(f"{label}: parameters: {e}") from None
         if program is None and meta.get("program"):
             kind = PROGRAMS[meta["program"]]
             program = kind(**meta["program_fields"]) if meta.get("program_fields") else kind()
         if "program" in scene.effects and program is None:
             raise SnapshotError(f"{label}: its program is not registered; pass program=")
+        species = len(program.species) if program is not None and "program" in scene.effects \
+            else 0
+        check_state(meta, arrays, strains=len(scene.strains), species=species,
+                    c_time=params.c_time, stages=STAGES, label=label)
         sim = cls.__new__(cls)
         sim._setup(scene, params, int(meta["seed"]), program)
         sim.iteration = int(meta["iteration"])

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ..loader import check_size
 from .io import atomic_path
 from .programs import Program
 from .simulator import Simulator
@@ -51,7 +52,9 @@ def load_snapshot(path: str | Path, program: Program | None = None
     """Read a snapshot; returns ``(simulator, extra)``.
 
     Raises :class:`SnapshotError` for a missing, truncated, corrupt or
-    incompatible file.
+    incompatible file, and for any field out of its range or inconsistent with the
+    rest (one line naming the field, see :mod:`.state`).  Its metadata is held to the
+    size limits of the data files (:func:`conjugation_env.loader.check_size`).
     """
     path = Path(path)
     try:
@@ -67,5 +70,11 @@ def load_snapshot(path: str | Path, program: Program | None = None
         meta = json.loads(bytes(data.pop("meta")).decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as e:
         raise SnapshotError(f"snapshot {path}: corrupt metadata ({e})") from None
+    except RecursionError:
+        raise SnapshotError(f"snapshot {path}: corrupt metadata (nested too deeply)") from None
+    check_size(meta, f"snapshot {path}: metadata", SnapshotError)
     sim = Simulator.from_state(meta, data, program, label=f"snapshot {path}")
-    return sim, meta.get("extra", {})
+    extra = meta.get("extra", {})
+    if not isinstance(extra, Mapping):
+        raise SnapshotError(f"snapshot {path}: extra={extra!r:.60}: expected a table")
+    return sim, dict(extra)

@@ -254,9 +254,10 @@ def test_corrupt_metadata(good_snapshot):
         load_snapshot(good_snapshot)[0]
 
 
-@pytest.mark.parametrize("damage", ["drop_column", "short_column", "pilus_to_dead_cell",
-                                    "bad_parameter"])
-def test_inconsistent_content(good_snapshot, damage):
+@pytest.mark.parametrize("damage, field", [
+    ("drop_column", "missing: body_velocity"), ("short_column", "cell_role has shape"),
+    ("pilus_to_dead_cell", "spring_cells[0, 1]=10000"), ("bad_parameter", "parameters: p_d=2.0")])
+def test_inconsistent_content(good_snapshot, damage, field):
     def change(a):
         if damage == "drop_column":
             del a["body_velocity"]
@@ -271,9 +272,9 @@ def test_inconsistent_content(good_snapshot, damage):
             _set_meta(a, meta)
 
     _rewrite(good_snapshot, change)
-    with pytest.raises(SnapshotError, match="inconsistent content") as e:
+    with pytest.raises(SnapshotError) as e:
         load_snapshot(good_snapshot)[0]
-    assert str(good_snapshot) in str(e.value)
+    assert str(good_snapshot) in str(e.value) and field in str(e.value), str(e.value)
 
 
 def test_snapshot_file_is_an_npz_without_pickles(good_snapshot):
@@ -283,3 +284,181 @@ def test_snapshot_file_is_an_npz_without_pickles(good_snapshot):
     with np.load(good_snapshot, allow_pickle=False) as npz:
         for k in npz.files:
             assert npz[k].dtype != object
+
+
+# --- every field checked on load (table-driven) ---------------------------------------
+@pytest.fixture(scope="module")
+def rich_state(tmp_path_factory):
+    """The arrays of a real snapshot with live pili, a program, divisions and wash-out."""
+    sim = _program_sim()
+    sim.run(40)
+    while len(sim.spring_remaining) == 0:
+        sim.step()
+        assert sim.iteration < 400
+    path = save_snapshot(sim, tmp_path_factory.mktemp("rich") / "rich.npz")
+    with np.load(path, allow_pickle=False) as npz:
+        return {k: npz[k] for k in npz.files}
+
+
+def _set(key, value):
+    def change(meta, arrays):
+        meta[key] = value(meta) if callable(value) else value
+    return change
+
+
+def _set_rng(path, value):
+    def change(meta, arrays):
+        target = meta["rng"]
+        for k in path[:-1]:
+            target = target[k]
+        target[path[-1]] = value
+    return change
+
+
+def _cell(key, row, value, dtype=None):
+    def change(meta, arrays):
+        a = arrays[key].astype(dtype or arrays[key].dtype)
+        a[row] = value(a, meta, arrays) if callable(value) else value
+        arrays[key] = a
+    return change
+
+
+def _free_row(meta, arrays):
+    return int(np.flatnonzero(~arrays["cell_conjugating"])[0])
+
+
+def _not_conjugating(key, value):
+    def change(meta, arrays):
+        _cell(key, _free_row(meta, arrays), value)(meta, arrays)
+    return change
+
+
+def _spring(key, value):
+    def change(meta, arrays):
+        arrays[key] = value(arrays, meta)
+    return change
+
+
+#: (the field, how to damage it, what the message must say).  Each META_KEYS and
+#: ARRAY_KEYS entry appears at least once (checked below).
+DAMAGE = [
+    ("format", _set("format", "other"), "not a conjugation_env snapshot"),
+    ("format_version", _set("format_version", 999), "format version 999"),
+    ("scene_name", _set("scene_name", 5), "scene_name=5"),
+    ("scene", _set("scene", lambda m: {**m["scene"], "domain": {"width": -1}}),
+     "scene: scene 'test': domain.width=-1"),
+    ("scene", _set("scene", [1]), "scene=[1]: expected a table"),
+    ("parameters", _set("parameters", lambda m: {**m["parameters"], "c_time": 2**63}),
+     "parameters: c_time=9223372036854775808: expected an integer in [1, 1000000000]"),
+    ("seed", _set("seed", -4), "seed=-4"),
+    ("iteration", _set("iteration", -100), "iteration=-100: expected an integer in [0, "),
+    ("iteration", _set("iteration", 2**63), "iteration=9223372036854775808"),
+    ("conjugations", _set("conjugations", -1), "conjugations=-1"),
+    ("rng", _set("rng", {"bit_generator": "MT19937"}), "rng="),
+    ("rng", _set_rng(["state", "state"], -1), "rng.state.state=-1"),
+    ("rng", _set_rng(["state", "inc"], 4), "rng.state.inc=4: expected an odd integer"),
+    ("rng", _set_rng(["has_uint32"], 7), "rng.has_uint32=7"),
+    ("rng", _set_rng(["uinteger"], 2**40), "rng.uinteger=1099511627776"),
+    ("program", _set("program", "nope"), "program='nope'"),
+    ("program_fields", _set("program_fields", lambda m: {**m["program_fields"],
+                                                         "max_step": 0}),
+     "program_fields.max_step=0"),
+    ("program_fields", _set("program_fields", lambda m: {**m["program_fields"],
+                                                         "species": ["x", "y", "z"]}),
+     "program_fields.species="),
+    ("program_fields", _set("program_fields", {"bogus": 1}), "program_fields="),
+    ("flow_strength", _set("flow_strength", -1.0), "flow_strength=-1.0"),
+    ("substeps_taken", _set("substeps_taken", -1), "substeps_taken=-1"),
+    ("last_substeps", _set("last_substeps", 10**12),
+     "last_substeps=1000000000000: expected an integer in [1, 10000]"),
+    ("mix_schedule", _set("mix_schedule", [-5]), "mix_schedule[0]=-5"),
+    ("mix_schedule", _set("mix_schedule", 3), "mix_schedule=3"),
+    ("mixes", _set("mixes", 1.5), "mixes=1.5"),
+    ("strain_conjugation", _set("strain_conjugation", lambda m: [-1.0, 1.0]),
+     "strain_conjugation[0]=-1.0"),
+    ("strain_conjugation", _set("strain_conjugation", [1.0]),
+     "strain_conjugation=[1.0]: expected a list of 2 numbers"),
+    ("strain_growth", _set("strain_growth", [1.0, 2.0]), "strain_growth[1]=2.0"),
+    ("conjugations_by_strain", _set("conjugations_by_strain",
+                                    lambda m: [m["conjugations"] + 1, 0]),
+     "counts that sum to conjugations="),
+    ("timings", _set("timings", {"bogus": 1.0}), "timings="),
+    ("timings", _set("timings", {"physics": -1.0}), "timings.physics=-1.0"),
+    ("mixes", lambda m, a: m.pop("mixes"), "the metadata lacks mixes"),
+    ("cell_id", _cell("cell_id", 0, lambda a, m, r: a[1]), "cell_id: expected the ids"),
+    ("cell_strain", _cell("cell_strain", 0, 5), "cell_strain[0]=5"),
+    ("cell_role", _cell("cell_role", 0, 7), "cell_role[0]=7: expected an integer in [0, 2]"),
+    ("cell_role", _cell("cell_role", 0, 0.5, float), "cell_role holds float64"),
+    ("cell_plasmid", _cell("cell_plasmid", 0, lambda a, m, r: not a[0]), "cell_plasmid[0]"),
+    ("cell_partner", _cell("cell_partner", 0, 9), "cell_partner[0]=9"),
+    ("cell_conjugating", _not_conjugating("cell_conjugating", True), "cell_conjugating["),
+    ("cell_elong_a", _cell("cell_elong_a", 0, -3), "cell_elong_a[0]=-3"),
+    ("cell_elong_b", _cell("cell_elong_b", 0, 2**31 - 1), "cell_elong_b[0]=2147483647"),
+    ("cell_age", _cell("cell_age", 0, -1), "cell_age[0]=-1"),
+    ("cell_parent", _cell("cell_parent", 0, 10**6), "cell_parent[0]=1000000"),
+    ("cell_program", _cell("cell_program", 0, np.nan), "cell_program[0, 0]=nan"),
+    ("ledger_id", _cell("ledger_id", 0, 1), "ledger_id[0]=1"),
+    ("ledger_parent", _cell("ledger_parent", 0, -7), "ledger_parent[0]=-7"),
+    ("ledger_strain", _cell("ledger_strain", 0, 9), "ledger_strain[0]=9"),
+    ("ledger_birth_iteration", _cell("ledger_birth_iteration", 0,
+                                     lambda a, m, r: m["iteration"] + 5),
+     "ledger_birth_iteration[0]="),
+    ("ledger_fate", _cell("ledger_fate", 0, 3), "ledger_fate[0]=3"),
+    ("ledger_fate_iteration", _cell("ledger_fate_iteration", 0, -2),
+     "ledger_fate_iteration[0]=-2"),
+    ("ledger_fate_role", _cell("ledger_fate_role", 0, 7), "ledger_fate_role[0]=7"),
+    ("ledger_daughter_a", _cell("ledger_daughter_a", 0, 10**6), "ledger_daughter_a[0]"),
+    ("ledger_daughter_b", _cell("ledger_daughter_b", 0, -9), "ledger_daughter_b[0]=-9"),
+    ("body_position", _cell("body_position", 0, np.inf), "body_position[0, 0]=inf"),
+    ("body_angle", _cell("body_angle", 0, np.nan), "body_angle[0]=nan"),
+    ("body_velocity", _cell("body_velocity", 0, np.nan), "body_velocity[0, 0]=nan"),
+    ("body_angular_velocity", _cell("body_angular_velocity", 0, -np.inf),
+     "body_angular_velocity[0]=-inf"),
+    ("body_angle", lambda m, a: a.pop("body_angle"), "missing: body_angle"),
+    ("spring_cells", _spring("spring_cells", lambda a, m: np.array([[a["cell_id"][0]] * 2])),
+     "spring_cells: expected each cell in one pilus at most"),
+    ("spring_cells", _spring("spring_cells", lambda a, m: a["spring_cells"].ravel()),
+     "spring_cells has shape"),
+    ("spring_remaining", _cell("spring_remaining", 0, 0), "spring_remaining[0]=0"),
+    ("spring_remaining", _cell("spring_remaining", 0,
+                               lambda a, m, r: m["parameters"]["c_time"] + 1),
+     "spring_remaining[0]=9"),
+    ("unknown", lambda m, a: a.update(bogus=np.zeros(3)), "unknown: bogus"),
+]
+
+
+@pytest.mark.parametrize("field, damage, words", DAMAGE,
+                         ids=[f"{d[0]}-{i}" for i, d in enumerate(DAMAGE)])
+def test_every_damaged_field_is_refused_by_name(tmp_path, rich_state, field, damage, words):
+    """Each field of a real snapshot, damaged in turn: a one-line SnapshotError (a
+    ValueError) naming the file and the field, never an IndexError later or a hang."""
+    arrays = {k: v.copy() for k, v in rich_state.items()}
+    meta = _meta(arrays)
+    damage(meta, arrays)
+    _set_meta(arrays, meta)
+    path = tmp_path / "damaged.npz"
+    np.savez_compressed(path, **arrays)
+    with pytest.raises(SnapshotError) as e:
+        load_snapshot(path)
+    msg = str(e.value)
+    assert isinstance(e.value, ValueError) and "\n" not in msg
+    assert msg.startswith(f"snapshot {path}") and words in msg, msg
+
+
+def test_the_damage_table_covers_every_field(rich_state):
+    from conjugation_env.sim.state import ARRAY_KEYS, META_KEYS
+
+    covered = {d[0] for d in DAMAGE}
+    assert set(META_KEYS) <= covered and set(ARRAY_KEYS) <= covered
+    assert set(rich_state) - {"meta"} == set(ARRAY_KEYS)
+    meta = _meta(rich_state)
+    assert len(rich_state["spring_cells"]) > 0 and meta["program"] == "oscillator"
+    assert (rich_state["ledger_fate"] != 0).any()  # divided or washed-out cells
+
+
+def test_the_undamaged_rich_snapshot_loads(tmp_path, rich_state):
+    path = tmp_path / "rich.npz"
+    np.savez_compressed(path, **rich_state)
+    sim = load_snapshot(path)[0]
+    sim.run(3)
+    sim.check_invariants()
