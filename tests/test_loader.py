@@ -73,3 +73,64 @@ def test_training_hyperparameters_are_read_by_the_loader(tmp_path):
     path.write_text("conjugation_env/Mixing-v0: {n_envs: [2\n")
     with pytest.raises(ValueError, match=f"hyperparameter file {path}: malformed YAML"):
         load_hyperparams("ppo", "conjugation_env/Mixing-v0", path)
+
+
+# --- hostile sizes: nesting and YAML alias expansion ------------------------------------
+def _nested(suffix: str, depth: int) -> str:
+    """A file of about ``2*depth`` bytes: one key holding ``depth`` nested arrays."""
+    sep = " = " if suffix == ".toml" else ": "
+    return f"a{sep}{'[' * depth}{']' * depth}\n"
+
+
+YAML_BOMB = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+    f"{b}: &{b} [{', '.join([f'*{a}'] * 10)}]\n" for a, b in zip("abcdefgh", "bcdefghi",
+                                                                strict=True))
+
+
+@pytest.mark.parametrize("suffix", [".toml", ".yaml"])
+@pytest.mark.parametrize("depth, words", [
+    (500, "nested too deeply for the"),     # the parser itself runs out of recursion
+    (40, "nested deeper than 32 levels"),   # parsed, then refused by the depth check
+])
+def test_deeply_nested_files_are_refused_in_one_line(tmp_path, suffix, depth, words):
+    """Limit: a 1 KB file of 500 nested arrays was a RecursionError with 2999 lines of
+    traceback; now one line naming the file and the limit."""
+    path = tmp_path / f"deep{suffix}"
+    path.write_text(_nested(suffix, depth))
+    assert path.stat().st_size <= 1024
+    with pytest.raises(CustomError) as e:
+        load_mapping(path, "scene file", CustomError)
+    msg = str(e.value)
+    assert msg.startswith(f"scene file {path}: ") and words in msg and "32" in msg, msg
+    assert "\n" not in msg
+
+
+def test_nesting_up_to_the_limit_is_read(tmp_path):
+    path = tmp_path / "ok.toml"
+    path.write_text(_nested(".toml", 31))  # the top-level table is level 1
+    assert "a" in load_mapping(path, "spec")
+
+
+@pytest.mark.parametrize("text, words", [
+    (YAML_BOMB, "more than 1000000 values"),
+    ("a: &a [1, *a]\n", "nested deeper than 32 levels"),  # a list that holds itself
+])
+def test_yaml_alias_expansion_is_bounded(tmp_path, text, words):
+    """Limit: a few lines of YAML aliases that name a billion values (or a list that
+    contains itself) are refused, not walked for ever by the validators."""
+    path = tmp_path / "bomb.yaml"
+    path.write_text(text)
+    with pytest.raises(CustomError, match=words):
+        load_mapping(path, "sweep spec", CustomError)
+
+
+def test_scene_files_and_sweep_specs_use_the_limits(tmp_path):
+    from conjugation_env.sim import SceneError, load_scene
+    from conjugation_env.sweep_spec import SweepError, load_spec
+
+    path = tmp_path / "deep.toml"
+    path.write_text(_nested(".toml", 500))
+    with pytest.raises(SceneError, match="nested too deeply"):
+        load_scene(path)
+    with pytest.raises(SweepError, match="nested too deeply"):
+        load_spec(path)
