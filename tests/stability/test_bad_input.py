@@ -7,6 +7,7 @@ usage error) and a message that names what was wrong - never a traceback.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import re
@@ -17,7 +18,9 @@ import pytest
 from click.testing import CliRunner
 
 from conjugation_env.cli import main
+from conjugation_env.runs import RunSpec
 from conjugation_env.sim import SceneError, Simulator, load_scene, scene_from_mapping
+from conjugation_env.sim.params import INT64_MAX, ParameterError, Parameters
 from conjugation_env.sim.snapshot import SnapshotError, load_snapshot, save_snapshot
 
 from ..sim.helpers import scene_mapping
@@ -282,6 +285,182 @@ def test_bad_strains_kwargs_name_the_kwarg(kwarg, value):
 
     with pytest.raises(ValueError, match=re.escape(kwarg)):
         strains_v0.parallel_env(**{kwarg: value})
+
+
+# --- limits: integer parameters, run lengths, substep budget, --set values -----------
+INT_PARAMETERS = [f for f in dataclasses.fields(Parameters) if type(f.default) is int]
+
+
+@pytest.mark.parametrize("f", INT_PARAMETERS, ids=[f.name for f in INT_PARAMETERS])
+def test_every_integer_parameter_has_a_documented_upper_bound(f):
+    """Limit: an integer parameter beyond what the arrays hold (c_time >= 2**63 made the
+    pili's int64 counters float64/object arrays and crashed the final snapshot) is
+    refused, naming the parameter and its range."""
+    hi = f.metadata["hi"]
+    assert isinstance(hi, int) and hi <= INT64_MAX
+    with pytest.raises(ParameterError) as e:
+        Parameters.from_mapping({f.name: hi + 1})
+    assert str(e.value).startswith(f"{f.name}={hi + 1}: expected an integer in [")
+    assert f"{hi}]" in str(e.value)
+    Parameters.from_mapping({f.name: hi})  # the bound itself is accepted
+
+
+def test_c_time_beyond_int64_is_refused_before_anything_is_written(tmp_path):
+    """Limit: `run --set c_time=2**63` ran, then crashed at the final snapshot leaving only
+    metrics.csv; now a one-line error and no output at all."""
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["run", "plain", "--set", f"c_time={2**63}", "--out",
+                                       str(out), "--no-progress"])
+    assert result.exit_code != 0 and isinstance(result.exception, SystemExit)
+    assert "c_time=9223372036854775808: expected an integer in [1, 1000000000]" \
+        in result.output and "Traceback" not in result.output
+    assert not out.exists()
+
+
+def test_huge_integers_in_a_scene_file_are_refused_by_name(tmp_path):
+    path = tmp_path / "big.toml"
+    path.write_text("[parameters]\nc_time = 99999999999999999999\n[[populations]]\n"
+                    "count = 1\nregion = [0, 0, 100, 100]\n")
+    with pytest.raises(SceneError, match=r"c_time=99999999999999999999: expected an "
+                                         r"integer in \[1, 1000000000\]"):
+        load_scene(path).build_parameters()
+
+
+@pytest.mark.parametrize("minutes", [1e12, 1e308, math.inf, math.nan, 0.0])
+def test_run_minutes_beyond_the_limit_are_refused(minutes):
+    """Limit: RunSpec minutes=1e12 ran 4.5e12 iterations without a word and 1e308 was an
+    OverflowError; minutes must be in (0, 1e6]."""
+    with pytest.raises(ValueError, match=re.escape(
+            f"minutes={minutes!r}: expected a finite number in (0, 1e+06] (simulated "
+            "minutes)")):
+        RunSpec("plain", minutes=minutes)
+
+
+def test_a_run_longer_than_max_iterations_is_refused_before_it_starts():
+    spec = RunSpec("plain", {"growth_speed": 10**7}, minutes=1000.0)  # 1.5e9 iterations
+    with pytest.raises(ParameterError, match=r"minutes=1000 simulated minutes is 1\.5e\+09 "
+                                             r"iterations .*expected at most 1000000000"):
+        spec.simulator()
+
+
+def test_a_scene_lasting_beyond_the_limit_is_refused(tmp_path):
+    path = tmp_path / "long.toml"
+    path.write_text("minutes = 1e12\n")
+    with pytest.raises(SceneError, match=re.escape("minutes=1000000000000.0: expected a "
+                                                   "finite number in (0, 1e+06]")):
+        load_scene(path)
+    path.write_text("mix_at = [1e300]\n[[populations]]\ncount = 1\nregion = [0, 0, 9, 9]\n")
+    with pytest.raises(SceneError, match=re.escape("mix_at[0]=1e+300: expected a finite "
+                                                   "number in [0, 1e+06]")):
+        load_scene(path)
+
+
+def test_a_mix_time_beyond_the_limit_is_refused_by_name():
+    """Limit: schedule_mix(1e308) was an OverflowError."""
+    sim = Simulator(load_scene("plain"), seed=0)
+    with pytest.raises(ValueError, match=re.escape("mix time=1e+308: expected a finite "
+                                                   "number in [0, 1e+06]")):
+        sim.schedule_mix(1e308)
+
+
+@pytest.mark.parametrize("scene, overrides, words", [
+    ("plain", {"pymunk_steps": 1e9}, "pymunk_steps=1e+09 with spring_stiffness=10 and "
+     "bac_mass=10: a pilus would need 1.414e+09 physics substeps per iteration"),
+    ("plain", {"spring_stiffness": 1e12}, "a pilus would need 8.944e+04 physics substeps"),
+    ("cross", {"network_steps": 1e9}, "network_steps=1e+09 per Gt=450 iterations"),
+])
+def test_settings_beyond_the_substep_budget_are_refused_up_front(scene, overrides, words):
+    """Limit: `--set pymunk_steps=1e9` hung once a pilus existed (1.4e9 substeps per
+    iteration); now the simulator is not built, naming the parameters and the budget
+    (MAX_SUBSTEPS = 10000 per iteration)."""
+    sc = load_scene(scene)
+    with pytest.raises(ParameterError) as e:
+        Simulator(sc, sc.build_parameters(overrides), seed=0)
+    assert words in str(e.value) and "expected at most 10000" in str(e.value), str(e.value)
+
+
+def test_cli_refuses_a_run_beyond_the_substep_budget_in_one_line(tmp_path):
+    result = CliRunner().invoke(main, ["run", "plain", "--set", "pymunk_steps=1e9",
+                                       "--minutes", "0.5", "--out", str(tmp_path / "o"),
+                                       "--no-progress"])
+    assert result.exit_code != 0 and isinstance(result.exception, SystemExit)
+    assert "Error: pymunk_steps=1e+09" in result.output and "Traceback" not in result.output
+
+
+@pytest.mark.xfail(strict=True, reason="needs conjugation_env/cli.py (helper issue19-cli) "
+                   "to build RunSpec inside its try and catch ValueError; then drop this mark")
+def test_cli_minutes_beyond_the_limit_are_one_line():
+    result = CliRunner().invoke(main, ["run", "plain", "--minutes", "1e12", "--no-progress"])
+    assert result.exit_code != 0 and isinstance(result.exception, SystemExit)
+    assert "minutes" in result.output and "1e+06" in result.output
+
+
+def test_flow_strength_beyond_the_substep_budget_is_refused():
+    """Limit: a flow whose fluid alone needs more than MAX_SUBSTEPS substeps per
+    iteration is refused when set (it hung), naming the largest strength accepted."""
+    sim = Simulator(load_scene("traps"), seed=0)
+    with pytest.raises(ParameterError, match=r"flow strength=1e\+09: the fluid would need "
+                                             r".* at most 10000 .*a flow strength in \[0, "):
+        sim.set_flow_strength(1e9)
+    sim.set_flow_strength(400.0)  # 10x the scene's flow is well inside the budget
+    with pytest.raises(ParameterError, match="flow_strength=1e"):
+        Simulator(load_scene("traps"), load_scene("traps").build_parameters(
+            {"flow_strength": 1e9}))
+
+
+def test_cells_too_fast_for_the_substep_budget_stop_the_run_by_name():
+    from conjugation_env.sim.physics import SubstepBudgetError
+
+    sim = Simulator(load_scene("traps"), seed=0)
+    sim.run(2)
+    v = sim.world.velocities().copy()
+    v[0] = (3e5, 0.0)  # 3e5 * pymunk_steps 0.2 / (width/2 = 2.5): 24000 substeps
+    sim.world.set_velocities(v)
+    with pytest.raises(SubstepBudgetError, match=r"iteration 2: a cell moves 3e\+05 lattice "
+                                                 r"units per time unit, which would need "
+                                                 r"2\.4e\+04 .*at most 10000 per iteration"):
+        sim.step()
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    ({"end_minutes": 1e7}, "end_minutes=10000000.0: expected a finite number in "
+                           "(100, 1e+06]"),
+    ({"end_minutes": 1e6, "decision_minutes": 1.0}, "999900 decisions: expected at most "
+                                                    "100000 per episode"),
+    ({"start_minutes": 1e308}, "start_minutes=1e+308"),
+])
+def test_env_episode_grid_is_bounded_before_it_is_built(kwargs, words):
+    """Limit: gym.make("conjugation_env/Flow-v0", end_minutes=1e12) hung in the
+    constructor at 3.4 GB building its time grid."""
+    gym = pytest.importorskip("gymnasium")
+    import conjugation_env.envs  # noqa: F401  (registers the ids)
+
+    with pytest.raises(ValueError, match=re.escape(words)):
+        gym.make("conjugation_env/Flow-v0", **kwargs)
+
+
+@pytest.mark.parametrize("assignment, words", [
+    ("p_d=nan", "p_d=nan: expected a finite number in [0, 1]"),
+    ("width=inf", "width=inf: expected a finite number in (0, inf)"),
+    ("real_Gt=-inf", "real_Gt=-inf"),
+    ("p_d=1e400", "p_d=inf"),
+    ("damping=NaN", "damping=nan"),
+    ("growth_speed=true", "growth_speed='true' is not valid: expected an integer in [1, "),
+    ("c_time=True", "c_time='True' is not valid"),
+    ("c_time=1e3", "c_time='1e3' is not valid"),
+    ("c_time=99999999999999999999", "c_time=99999999999999999999: expected an integer in "
+                                    "[1, 1000000000]"),
+    ("substeps=10001", "substeps=10001: expected an integer in [1, 10000]"),
+    ("compression_guard=2", "compression_guard='2' is not valid: expected true or false"),
+    ("solver_mode=fast", "solver_mode='fast'"),
+])
+def test_cli_set_values_are_refused_by_name(tmp_path, assignment, words):
+    """Limit: --set values - NaN/inf for a float, a bool word or a float for an int, an
+    int beyond the parameter's range: one line naming the parameter and the range."""
+    result = CliRunner().invoke(main, ["run", "plain", "--set", assignment, "--out",
+                                       str(tmp_path / "o"), "--no-progress"])
+    assert result.exit_code != 0 and isinstance(result.exception, SystemExit)
+    assert words in result.output and "Traceback" not in result.output, result.output
 
 
 # --- security -----------------------------------------------------------------------
