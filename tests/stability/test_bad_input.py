@@ -389,8 +389,10 @@ def test_cli_refuses_a_run_beyond_the_substep_budget_in_one_line(tmp_path):
 
 @pytest.mark.xfail(strict=True, reason="needs conjugation_env/cli.py (helper issue19-cli) "
                    "to build RunSpec inside its try and catch ValueError; then drop this mark")
-def test_cli_minutes_beyond_the_limit_are_one_line():
-    result = CliRunner().invoke(main, ["run", "plain", "--minutes", "1e12", "--no-progress"])
+def test_cli_minutes_beyond_the_limit_are_one_line(tmp_path):
+    """Limit: `--minutes 1e308` was an OverflowError (and 1e12 ran 4.5e12 iterations)."""
+    result = CliRunner().invoke(main, ["run", "plain", "--minutes", "1e308", "--out",
+                                       str(tmp_path / "o"), "--no-progress"])
     assert result.exit_code != 0 and isinstance(result.exception, SystemExit)
     assert "minutes" in result.output and "1e+06" in result.output
 
@@ -457,8 +459,8 @@ def test_env_episode_grid_is_bounded_before_it_is_built(kwargs, words):
 def test_cli_set_values_are_refused_by_name(tmp_path, assignment, words):
     """Limit: --set values - NaN/inf for a float, a bool word or a float for an int, an
     int beyond the parameter's range: one line naming the parameter and the range."""
-    result = CliRunner().invoke(main, ["run", "plain", "--set", assignment, "--out",
-                                       str(tmp_path / "o"), "--no-progress"])
+    result = CliRunner().invoke(main, ["run", "plain", "--set", assignment, "--minutes", "0.5",
+                                       "--out", str(tmp_path / "o"), "--no-progress"])
     assert result.exit_code != 0 and isinstance(result.exception, SystemExit)
     assert words in result.output and "Traceback" not in result.output, result.output
 
