@@ -49,8 +49,10 @@ class Parameters:
     """
 
     # --- cells (paper Table 2) -------------------------------------------
+    # at least 2: a growth tick pushes two rods about 2 units into each other whatever
+    # their width, and thinner rods pass through each other (docs/model.md, thin cells)
     width: float = _p(5.0, "Cell half-width (rod radius); full width is 2*width",
-                      "lattice units", lo=0.0, lo_open=True)
+                      "lattice units", lo=2.0)
     length: float = _p(15.0, "Cell length (tip to tip) at birth; a cell divides "
                        "at 2*length; at least 2*width (2*width: round at birth)",
                        "lattice units", lo=0.0, lo_open=True)

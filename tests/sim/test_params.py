@@ -39,7 +39,7 @@ def test_probability_outside_unit_interval(name, value):
 
 
 @pytest.mark.parametrize("name, value, text", [
-    ("width", 0, "(0, inf"), ("width", -2.0, "(0, inf"), ("length", -1, "(0, inf"),
+    ("width", 0, "[2, inf"), ("width", -2.0, "[2, inf"), ("length", -1, "(0, inf"),
     ("pymunk_steps", 0, "(0, inf"), ("real_Gt", 0, "(0, inf"),
     ("bac_mass", 0.0, "(0, inf"), ("network_steps", 0, "(0, inf"),
     ("growth_speed", 0, "[1, inf"), ("c_time", 0, "[1, inf"),
@@ -50,7 +50,7 @@ def test_non_positive_sizes_and_times(name, value, text):
 
 
 @pytest.mark.parametrize("name, value, text", [
-    ("p_d", math.nan, "[0, 1]"), ("width", math.nan, "(0, inf"),
+    ("p_d", math.nan, "[0, 1]"), ("width", math.nan, "[2, inf"),
     ("length", math.inf, "(0, inf"), ("real_Gt", -math.inf, "(0, inf"),
     ("growth_speed", math.nan, "integer"), ("c_time", math.inf, "integer")])
 def test_nan_and_inf(name, value, text):
@@ -59,7 +59,7 @@ def test_nan_and_inf(name, value, text):
 
 @pytest.mark.parametrize("name, value, text", [
     ("growth_speed", 2.5, "integer"), ("growth_speed", "30", "integer"),
-    ("c_time", 10.5, "integer"), ("width", "5", "(0, inf"), ("p_d", None, "[0, 1]"),
+    ("c_time", 10.5, "integer"), ("width", "5", "[2, inf"), ("p_d", None, "[0, 1]"),
     ("transconjugants_donate", 1, "true or false"),
     ("transconjugants_donate", "yes", "true or false"),
     ("p_d", True, "[0, 1]"), ("growth_speed", True, "integer"),
@@ -68,7 +68,7 @@ def test_wrong_type(name, value, text):
     _refused(name, text, **{name: value})
 
 
-@pytest.mark.parametrize("name, value, text", [("width", 0, "(0, inf)"),
+@pytest.mark.parametrize("name, value, text", [("length", 0, "(0, inf)"),
                                                ("growth_speed", 0, "[1, inf)")])
 def test_unbounded_range_is_written_open(name, value, text):
     """inf is refused, so an unbounded end reads '(0, inf)', not '(0, inf]'."""

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conjugation_env.sim import Simulator, load_scene
+from conjugation_env.sim import ParameterError, Parameters, Simulator, load_scene
 
 #: The smallest cell half-width contact handling is shown to hold (lattice units).
 SMALLEST_WIDTH = 2.0
@@ -37,7 +37,13 @@ def test_cells_of_the_smallest_width_stay_apart(seed):
     assert _deepest(SMALLEST_WIDTH, 300, seed) <= 0.6  # measured 0.525 (2.1 units of 4)
 
 
-def test_half_that_width_passes_through():
-    """Why the limit: at width 1 the same run reaches a whole cell width (0.96)."""
-    assert _deepest(1.0, 300) > 0.9
-    assert np.isclose(_deepest(5.0, 300), 0.21, atol=0.02)  # the default width
+def test_thinner_cells_are_refused_naming_the_limit():
+    for width in (1.99, 1.0, 0.01):
+        with pytest.raises(ParameterError, match=rf"^width={width!r}: expected a finite number "
+                                                 r"in \[2, inf\) \(lattice units\)$"):
+            Parameters.from_mapping({"width": width, "length": 15})
+    assert Parameters.from_mapping({"width": SMALLEST_WIDTH}).width == SMALLEST_WIDTH
+
+
+def test_the_default_width_meets_a_fifth_of_a_cell_width():
+    assert np.isclose(_deepest(5.0, 300), 0.21, atol=0.02)
