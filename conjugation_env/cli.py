@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, Any
 import click
 
 from . import __version__
-from .sim.params import PARAMETER_TABLE, ParameterError, Parameters
+from .sim.params import MAX_MINUTES, PARAMETER_TABLE, ParameterError, Parameters
 from .sim.scene import SceneError, load_scene, shipped_scenes
 from .sim.snapshot import SnapshotError
 
@@ -120,7 +120,7 @@ def _source_help(ep: EntryPoint) -> str:
 
 
 class _Minutes(click.ParamType):
-    """A finite number of simulated minutes (> 0, or >= 0 with ``zero_ok``)."""
+    """A number of simulated minutes in (0, MAX_MINUTES] (``zero_ok``: [0, MAX_MINUTES])."""
 
     name = "minutes"
 
@@ -132,9 +132,9 @@ class _Minutes(click.ParamType):
             x = float(value)
         except (TypeError, ValueError):
             self.fail(f"{value!r} is not a number of minutes", param, ctx)
-        if not math.isfinite(x) or x < 0 or (x == 0 and not self.zero_ok):
-            self.fail(f"{value!r}: expected a finite number {'>=' if self.zero_ok else '>'} 0",
-                      param, ctx)
+        if not math.isfinite(x) or x < 0 or (x == 0 and not self.zero_ok) or x > MAX_MINUTES:
+            self.fail(f"{value!r}: expected a number in {'[' if self.zero_ok else '('}0, "
+                      f"{MAX_MINUTES:g}] (simulated minutes)", param, ctx)
         return x
 
 
@@ -235,6 +235,7 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
     from .runs import Observer
     from .runs import run as run_to_end
     from .sim.metrics import MetricsRecorder
+    from .sim.physics import SubstepBudgetError
 
     spec, sc, params = _run_spec(scene, assignments, accuracy, seed, minutes, mix_at)
     out = out or Path("runs") / sc.name.replace(":", "_")
@@ -245,7 +246,10 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
     sim, metrics_state = _simulator(spec, params, snap_path, resume)
     recorder = MetricsRecorder(sim)
     recorder.load_state(metrics_state)
-    target = spec.end_iteration(sim)
+    try:
+        target = spec.end_iteration(sim)
+    except ParameterError as e:  # e.g. a resumed snapshot past what the run may reach
+        raise click.ClickException(str(e)) from None
     # in this order at each iteration: sample, progress, frame, then the snapshot (it
     # holds the samples so far)
     observers = [Observer(lambda _: recorder.sample_once(), minutes=recorder.interval,
@@ -259,7 +263,10 @@ def run(scene: str, minutes: float | None, seed: int, assignments: tuple[str, ..
                                     movie_width, flow_arrows))
         if snapshot_every and sim.params.minutes_to_iterations(snapshot_every):
             observers.append(_snapshots(sim, recorder, snapshot_every, target, snap_path))
-        run_to_end(sim, observers, until=target)
+        try:
+            run_to_end(sim, observers, until=target)
+        except SubstepBudgetError as e:
+            raise click.ClickException(f"stopped at iteration {sim.iteration}: {e}") from None
     _write_outputs(sim, recorder, out, time.perf_counter() - start, flow_arrows)
 
 
@@ -276,9 +283,10 @@ def _run_spec(scene: str, assignments: tuple[str, ...], accuracy: str | None, se
         if accuracy is not None:
             overrides = {"accuracy": accuracy, **overrides}
         params = sc.build_parameters(overrides)
-    except (SceneError, ParameterError) as e:
+        spec = RunSpec(sc, overrides, seed=seed, minutes=minutes, mix_at=mix_at)
+    except (SceneError, ValueError) as e:  # ParameterError is a ValueError
         raise click.ClickException(str(e)) from None
-    return RunSpec(sc, overrides, seed=seed, minutes=minutes, mix_at=mix_at), sc, params
+    return spec, sc, params
 
 
 def _load_scene(scene: str) -> Scene:

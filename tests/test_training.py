@@ -152,7 +152,8 @@ def test_train_strains_shared_policy_and_evaluate(tmp_path):
     kw = {**hp["env_kwargs"], "flat_obs": True}
     r = CliRunner().invoke(main, ["evaluate", "strains_v0", "--policies",
                                   f"untouched,random,ppo:{model}", "--episodes", "2",
-                                  "--out", str(tmp_path / "ev"), "--env-kwargs", json.dumps(kw)])
+                                  "--references", "untouched", "--out", str(tmp_path / "ev"),
+                                  "--env-kwargs", json.dumps(kw)])
     assert r.exit_code == 0, r.output
     res = json.loads((tmp_path / "ev" / "results.json").read_text())
     y = {p: [e["final_Y"] for e in res["episodes"] if e["policy"] == p] for p in res["policies"]}
@@ -162,7 +163,8 @@ def test_train_strains_shared_policy_and_evaluate(tmp_path):
     assert {(p["policy"], p["reference"]) for p in res["pairwise"]} == {
         ("random", "untouched"), (f"ppo:{model}", "untouched")}
     r = CliRunner().invoke(main, ["evaluate", "strains_v0", "--policies", f"ppo:{model}",
-                                  "--episodes", "1", "--out", str(tmp_path / "ev2"),
+                                  "--episodes", "1", "--references", "untouched",
+                                  "--out", str(tmp_path / "ev2"),
                                   "--env-kwargs", json.dumps(hp["env_kwargs"])])
     assert r.exit_code != 0 and "flat_obs" in str(r.exception) + r.output
     r = CliRunner().invoke(main, ["train", "strains_v0", "--seed", "10000", "--hyperparams",
@@ -352,7 +354,7 @@ def test_evaluate_shows_its_episodes_in_a_progress_bar(tmp_path):
     from conjugation_env.cli import main
 
     args = ["evaluate", ENV, "--policies", "schedule", "--episodes", "2",
-            "--env-kwargs", json.dumps(KW)]
+            "--references", "untouched", "--env-kwargs", json.dumps(KW)]
     res = CliRunner().invoke(main, [*args, "--out", str(tmp_path / "a")])
     assert res.exit_code == 0, res.output
     bar = res.stderr.strip().split("\r")

@@ -387,8 +387,6 @@ def test_cli_refuses_a_run_beyond_the_substep_budget_in_one_line(tmp_path):
     assert "Error: pymunk_steps=1e+09" in result.output and "Traceback" not in result.output
 
 
-@pytest.mark.xfail(strict=True, reason="needs conjugation_env/cli.py (helper issue19-cli) "
-                   "to build RunSpec inside its try and catch ValueError; then drop this mark")
 def test_cli_minutes_beyond_the_limit_are_one_line(tmp_path):
     """Limit: `--minutes 1e308` was an OverflowError (and 1e12 ran 4.5e12 iterations)."""
     result = CliRunner().invoke(main, ["run", "plain", "--minutes", "1e308", "--out",
@@ -443,7 +441,7 @@ def test_env_episode_grid_is_bounded_before_it_is_built(kwargs, words):
 
 @pytest.mark.parametrize("assignment, words", [
     ("p_d=nan", "p_d=nan: expected a finite number in [0, 1]"),
-    ("width=inf", "width=inf: expected a finite number in (0, inf)"),
+    ("width=inf", "width=inf: expected a finite number in [2, inf)"),
     ("real_Gt=-inf", "real_Gt=-inf"),
     ("p_d=1e400", "p_d=inf"),
     ("damping=NaN", "damping=nan"),
