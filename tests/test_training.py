@@ -5,12 +5,16 @@ from __future__ import annotations
 import csv
 import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
 pytest.importorskip("stable_baselines3")
 
 ENV = "conjugation_env/Mixing-v0"
+ROOT = Path(__file__).resolve().parents[1]
 KW = {"flat_obs": True, "start_minutes": 10.0, "end_minutes": 30.0, "decision_minutes": 5.0}
 
 
@@ -539,3 +543,24 @@ def test_the_cli_takes_tuned_baselines_the_oracle_and_a_tune_command(tmp_path, m
     assert res.exit_code == 2
     assert "error: --seeds 0 --workers 1: expected integers >= 1" in res.output
     assert "usage: conjugation-env tune" in CliRunner().invoke(main, ["tune", "-h"]).output
+
+
+def test_evaluate_with_workers_runs_a_torch_policy_after_the_parent_used_torch(tmp_path):
+    """``evaluate --workers 2`` with a trained policy hung: the CLI loads every model in
+    the parent to check it, and the forked workers then waited forever at their first
+    torch operation on the parent's OpenMP pool (episodes now run torch on one thread)."""
+    short = {"start_minutes": 10.0, "end_minutes": 30.0, "decision_minutes": 5.0}
+    script = f"""
+import torch
+torch.set_num_threads(2)
+torch.ones(2000, 2000) @ torch.ones(2000, 2000)  # start the OpenMP thread pool
+from conjugation_env.cli import main
+main(["evaluate", "{ENV}", "--policies", "ppo:training/policies/mixing_v0_ppo.zip",
+      "--references", "untouched", "--episodes", "2", "--workers", "2", "--no-progress",
+      "--out", {str(tmp_path / "ev")!r}, "--env-kwargs", {json.dumps(json.dumps(short))}])
+"""
+    res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=240, cwd=ROOT)
+    assert res.returncode == 0, res.stderr[-2000:]
+    rows = json.loads((tmp_path / "ev" / "results.json").read_text())["episodes"]
+    assert len(rows) == 4

@@ -237,7 +237,14 @@ def run_episodes(env_id: str, policy: str, seeds: Sequence[int],
     ``label`` if given, e.g. ``tuned-schedule`` running ``schedule:220``).  An
     episode depends only on its seed (``reset(seed=)`` of env and policy), so
     batches of seeds can run anywhere.  ``on_episode(name, 1)`` is called after
-    each episode (``name``: the record's ``policy``)."""
+    each episode (``name``: the record's ``policy``).
+
+    torch, when imported, runs on one intra-op thread here: the policy networks are
+    small, and a worker forked from a process whose torch had started its OpenMP
+    thread pool (e.g. the CLI, which loads every model once to check it) would
+    otherwise hang at its first parallel operation."""
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
     episodes = episodes_for(env_id, policy, env_kwargs)
     rows = []
     try:
