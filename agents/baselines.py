@@ -20,6 +20,7 @@ import numpy as np
 
 from conjugation_env.checks import number
 from conjugation_env.envs.observation import ObservationLayout
+from conjugation_env.sim.params import MAX_MINUTES
 
 __all__ = ["Policy", "UntouchedPolicy", "ConstantPolicy", "SchedulePolicy", "FlowSchedulePolicy",
            "RandomPolicy", "HeuristicPolicy", "isolation_index", "episode_rng",
@@ -115,7 +116,8 @@ class ConstantPolicy(Policy):
 class SchedulePolicy(Policy):
     """The paper's protocol: mix once at ``mix_minutes`` (420); a fixed flow schedule.
 
-    Mix rule: mix at the first decision whose ``info["minutes"]`` is at least
+    ``mix_minutes``: simulated minutes in [0, 1e6] (``MAX_MINUTES``), or None: never
+    mix.  Mix rule: mix at the first decision whose ``info["minutes"]`` is at least
     ``mix_minutes - decision_minutes / 2`` (so exactly at 420 min on the default
     Mixing-v0 grid, and at the nearest decision otherwise), once per episode.
     Flow: ``flow_schedule`` is a sequence of ``(from_minutes, u)`` pairs (u in
@@ -126,11 +128,15 @@ class SchedulePolicy(Policy):
 
     name = "schedule"
 
-    def __init__(self, env: Any, mix_minutes: float = PAPER_MIX_MINUTES,
+    def __init__(self, env: Any, mix_minutes: float | None = PAPER_MIX_MINUTES,
                  flow_schedule: Sequence[tuple[float, float]] | None = None,
                  strong_from: float = 350.0) -> None:
         super().__init__(env)
-        self.mix_minutes = float(mix_minutes)
+        # None: never mix (the flow-only schedules)
+        self.mix_minutes = math.inf if mix_minutes is None else number(
+            "mix_minutes", mix_minutes, lo=0.0, hi=MAX_MINUTES, unit="simulated minutes")
+        strong_from = number("strong_from", strong_from, lo=0.0, hi=MAX_MINUTES,
+                             unit="simulated minutes")
         if flow_schedule is None:
             flow_schedule = [(0.0, self.nominal_flow), (strong_from, self.max_flow)]
         self.flow_schedule = sorted((float(t), float(u)) for t, u in flow_schedule)
@@ -174,7 +180,7 @@ class FlowSchedulePolicy(SchedulePolicy):
 
     def __init__(self, env: Any, flows: Sequence[float] = (),
                  switch_minutes: Sequence[float] = ()) -> None:
-        super().__init__(env, mix_minutes=math.inf)
+        super().__init__(env, mix_minutes=None)
         if not self.controls_flow:
             raise ValueError(f"flow-schedule: action mode {self.action_mode!r} does not "
                              "control the flow (use Flow-v0, or action_mode 'flow')")

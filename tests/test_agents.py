@@ -241,3 +241,18 @@ def test_constant_effort_strain_agent():
         make_strain_agent("constant-effort:3", par)
     with pytest.raises(ValueError, match="expected constant-effort:NUMBER"):
         make_strain_agent("constant-effort:max", par)
+
+
+@pytest.mark.parametrize("name", ["schedule:nan", "schedule:inf", "schedule:-5", "schedule:2e6"])
+def test_a_mixing_time_that_is_no_time_is_refused_by_name(name):
+    """``schedule:nan`` was accepted and never mixed."""
+    import gymnasium as gym
+
+    import conjugation_env  # noqa: F401
+    from agents.registry import make_agent
+
+    env = gym.make("conjugation_env/Mixing-v0")
+    with pytest.raises(ValueError, match=r"mix_minutes=.*expected a finite number in \[0, "
+                                         r"1e\+06\] \(simulated minutes\)"):
+        make_agent(name, env)
+    env.close()
