@@ -259,6 +259,21 @@ def run_episodes(env_id: str, policy: str, seeds: Sequence[int],
     return rows
 
 
+def episode_batches(env_id: str, policies: Sequence[str], seeds: Sequence[int],
+                    env_kwargs: dict[str, Any] | None, workers: int,
+                    specs: Mapping[str, str] | None = None) -> list[dict[str, Any]]:
+    """:func:`run_episodes` kwargs for every policy on every seed: each policy's seeds
+    cut into batches so that about ``workers`` batches can run at once; ``label`` is
+    the policy's name, ``policy`` the agent it runs (``specs``, default itself)."""
+    specs = specs or {}
+    per_policy = max(1, min(len(seeds), math.ceil(workers / len(policies))))
+    size = math.ceil(len(seeds) / per_policy)
+    return [{"env_id": env_id, "policy": specs.get(p, p),
+             "seeds": [int(s) for s in seeds[k:k + size]], "env_kwargs": env_kwargs,
+             "first_episode": k, "label": p}
+            for p in policies for k in range(0, len(seeds), size)]
+
+
 def _run_batches(env_id: str, policies: Sequence[str], seeds: Sequence[int],
                  env_kwargs: dict[str, Any] | None, workers: int, backend: str,
                  address: str | None, progress: Callable[[str, int], Any] | None = None,
@@ -270,14 +285,9 @@ def _run_batches(env_id: str, policies: Sequence[str], seeds: Sequence[int],
     batch)."""
     if not policies:
         return []
-    specs = specs or {}
-    per_policy = max(1, min(len(seeds), math.ceil(workers / len(policies))))
-    size = math.ceil(len(seeds) / per_policy)
     here = progress is not None and backend == "process" and workers == 1
-    tasks = [{"env_id": env_id, "policy": specs.get(p, p), "seeds": list(seeds[k:k + size]),
-              "env_kwargs": env_kwargs, "first_episode": k, "label": p,
-              **({"on_episode": progress} if here else {})}
-             for p in policies for k in range(0, len(seeds), size)]
+    tasks = [{**t, **({"on_episode": progress} if here else {})}
+             for t in episode_batches(env_id, policies, seeds, env_kwargs, workers, specs)]
     parts: list[list[dict[str, Any]] | None] = [None] * len(tasks)
     for oc in run_tasks(run_episodes, tasks, backend=backend, workers=workers,
                         address=address):

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -96,18 +95,14 @@ def score(env_id: str, names: Sequence[str], seeds: Sequence[int], *,
     """The scores (``final_Y`` and ``return`` per seed, in ``seeds`` order) of every
     agent name in ``names``: cached ones read, the others run (one task per name
     and batch of seeds, a progress bar labelled ``desc``) and cached in ``cache_dir``."""
-    from .evaluate import run_episodes
+    from .evaluate import episode_batches, run_episodes
 
     key = cache_key(env_id, env_kwargs, seeds)
     scores, _ = load_scores(key, _lookup_dirs(cache_dir))
     missing = [n for n in names if n not in scores]
     if not missing:
         return scores
-    per_name = max(1, min(len(seeds), math.ceil(workers / len(missing))))
-    size = math.ceil(len(seeds) / per_name)
-    tasks = [{"env_id": env_id, "policy": n, "seeds": [int(s) for s in seeds[k:k + size]],
-              "env_kwargs": dict(env_kwargs or {}), "first_episode": k}
-             for n in missing for k in range(0, len(seeds), size)]
+    tasks = episode_batches(env_id, missing, seeds, dict(env_kwargs or {}), workers)
     parts: dict[str, dict[int, dict[str, Any]]] = {n: {} for n in missing}
     bar = _progress(len(missing) * len(seeds), progress, desc or f"tune {env_id}")
     try:
