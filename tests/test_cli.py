@@ -12,6 +12,7 @@ from click.testing import CliRunner
 from conjugation_env.cli import main
 from conjugation_env.sim.metrics import read_metrics_csv
 from conjugation_env.sim.snapshot import load_snapshot
+from tests.refusals import one_line_error
 
 
 def run_cli(*args: str):
@@ -185,16 +186,6 @@ def test_a_missing_optional_dependency_is_one_line(monkeypatch, tmp_path):
     assert res.exit_code == 1
     lines = res.output.strip().splitlines()
     assert len(lines) == 1 and "gymnasium" in lines[0] and "conjugation_env[train]" in lines[0]
-
-
-def one_line_error(res) -> str:
-    """The one ``Error: ...`` line a refused command ends with (exit status 1 or 2, no
-    traceback)."""
-    assert res.exit_code in (1, 2), res.output
-    assert "Traceback" not in res.output, res.output
-    last = res.output.strip().splitlines()[-1]
-    assert last.startswith("Error: "), res.output
-    return last
 
 
 def _never_run(monkeypatch):

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.refusals import one_line_error
+
 pytest.importorskip("stable_baselines3")
 
 ENV = "conjugation_env/Mixing-v0"
@@ -278,16 +280,6 @@ def test_one_episode_loop_gives_the_env_loops_records():
     par.close()
 
 
-def _one_line_error(res) -> str:
-    """The one ``Error: ...`` line a refused command ends with (exit status 1 or 2, no
-    traceback)."""
-    assert res.exit_code in (1, 2), res.output
-    assert "Traceback" not in res.output, res.output
-    last = res.output.strip().splitlines()[-1]
-    assert last.startswith("Error: "), res.output
-    return last
-
-
 def test_bad_train_and_evaluate_input_is_one_line(tmp_path, monkeypatch):
     from click.testing import CliRunner
 
@@ -330,11 +322,11 @@ def test_bad_train_and_evaluate_input_is_one_line(tmp_path, monkeypatch):
     for args, expected in cases:
         res = CliRunner().invoke(main, [*args, *(["--out", str(tmp_path / "o")]
                                                  if "--out" not in args else [])])
-        assert _one_line_error(res).startswith(expected), (args, res.output)
+        assert one_line_error(res).startswith(expected), (args, res.output)
     out = tmp_path / "ev"
     (out / "summary.md").mkdir(parents=True)
     res = CliRunner().invoke(main, ["evaluate", ENV, "--out", str(out)])
-    assert "summary.md is a folder" in _one_line_error(res)
+    assert "summary.md is a folder" in one_line_error(res)
 
 
 def test_train_help_names_the_command_and_the_seed_rule():
