@@ -101,6 +101,7 @@ PHYSICS = [
     ("growth_speed=20", "growth_speed", {"growth_speed": 20}),
     ("pymunk_steps=0.1", "pymunk_steps", {"pymunk_steps": 0.1}),
     ("pymunk_steps=0.4", "pymunk_steps", {"pymunk_steps": 0.4}),
+    ("collision_slop=0.02", "collision_slop", {"collision_slop": 0.02}),
 ]
 #: The traps scene (flow): reference and settings.
 TRAPS_REFERENCE = {"iterations": 30, "substeps": 4, "flow_grid": 1.25}
@@ -123,6 +124,7 @@ DENSE = [
     ("solver_mode=auto", "solver_mode", {"solver_mode": "auto"}),
     ("iterations=5 solver_mode=auto", "iterations+solver_mode",
      {"iterations": 5, "solver_mode": "auto"}),
+    ("collision_slop=0.02", "collision_slop", {"collision_slop": 0.02}),
 ]
 DENSE_QUICK = DENSE[:3]
 #: The quick smoke test: a tiny grid.

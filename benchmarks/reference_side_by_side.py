@@ -9,7 +9,10 @@ by, as mean and sd over replicates:
   velocity slope over 20 min (1/min), the density of the centre box, the ordering
   (mean |cos| to the axis), the living cells and the overlap area over the cell
   area; the living cells at 900 min;
-* surface: the living cells at 300 and 400 min.
+* surface: the living cells at 300 and 400 min;
+
+and how many of the validation's reference statistics hold (``passed`` of ``rows``: every
+statistic at every sample time, judged as ``conjugation-env validate`` judges them).
 
 The full comparison, every statistic at every time against the reference's own
 tables, is the validation's experiment 6 (``conjugation-env validate``).  Examples::
@@ -18,18 +21,29 @@ tables, is the validation's experiment 6 (``conjugation-env validate``).  Exampl
     python benchmarks/reference_side_by_side.py pipe --count 40
     python benchmarks/reference_side_by_side.py pipe --set compression_guard=false
     python benchmarks/reference_side_by_side.py surface --seeds 20
+    python benchmarks/reference_side_by_side.py pipe --set collision_slop=0.02 --workers 2
 """
 from __future__ import annotations
 
 import argparse
 import json
+import resource
+import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 import numpy as np
 
 from conjugation_env.sim import load_scene
 from conjugation_env.sim.params import ParameterError, Parameters
-from conjugation_env.validation.experiments.reference import KINDS, SCENES, simulate
+from conjugation_env.validation.experiments.reference import (
+    KINDS,
+    SCENES,
+    Sizes,
+    evaluate,
+    simulate,
+)
 
 
 def summarise(kind: str, results: list[dict]) -> dict[str, tuple[float, float]]:
@@ -55,6 +69,16 @@ def summarise(kind: str, results: list[dict]) -> dict[str, tuple[float, float]]:
     return out
 
 
+def verdicts(kind: str, results: list[dict]) -> tuple[int, int, list[str]]:
+    """``(passed, rows, failing ids)`` of the validation's reference rows of ``kind``
+    (the sizes of this run: its replicates, the reference's full minutes)."""
+    sizes = Sizes(**{f"{kind}_replicates": len(results)})
+    with tempfile.TemporaryDirectory() as out:
+        rows = evaluate(sizes, {(kind, r["seed"]): r for r in results}, Path(out)).rows
+    failing = [r["id"] for r in rows if r["result"] != "PASS"]
+    return len(rows) - len(failing), len(rows), failing
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("kind", choices=sorted(KINDS))
@@ -63,11 +87,15 @@ def main() -> None:
                     help="starting cells of every population (default: the scene's)")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="parameter override (repeatable)")
+    ap.add_argument("--workers", type=int, default=1,
+                    help="processes running replicates side by side (default 1)")
     args = ap.parse_args()
     if args.seeds < 1:
         ap.error(f"--seeds={args.seeds}: expected >= 1")
     if args.count is not None and args.count < 1:
         ap.error(f"--count={args.count}: expected >= 1")
+    if args.workers < 1:
+        ap.error(f"--workers={args.workers}: expected >= 1")
     try:
         overrides = dict(Parameters.parse_assignment(a) for a in args.set)
         load_scene(SCENES[args.kind]).build_parameters(overrides)
@@ -75,12 +103,31 @@ def main() -> None:
         ap.error(str(e))
     t0 = time.process_time()
     end = KINDS[args.kind][1]
-    results = [simulate(args.kind, 1000 + k, end, overrides=overrides, count=args.count)
-               for k in range(args.seeds)]
+    wall = time.perf_counter()
+    seeds = [1000 + k for k in range(args.seeds)]
+    with ProcessPoolExecutor(args.workers) as pool:
+        results = list(pool.map(_one, [(args.kind, s, end, overrides, args.count)
+                                       for s in seeds]))
     stats = summarise(args.kind, results)
+    passed, rows, failing = verdicts(args.kind, results)
+    cpu = time.process_time() - t0 + _children_cpu()
     print(json.dumps({"kind": args.kind, "seeds": args.seeds, "count": args.count,
-                      "overrides": overrides, "cpu_s": round(time.process_time() - t0, 1),
-                      **{k: [round(m, 5), round(s, 5)] for k, (m, s) in stats.items()}}))
+                      "overrides": overrides, "cpu_s": round(cpu, 1),
+                      "wall_s": round(time.perf_counter() - wall, 1),
+                      **{k: [round(m, 5), round(s, 5)] for k, (m, s) in stats.items()},
+                      "passed": passed, "rows": rows, "failing": failing}))
+
+
+def _children_cpu() -> float:
+    """CPU seconds of the finished worker processes (user + system)."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _one(args: tuple) -> dict:
+    """One replicate (a picklable entry point for the worker processes)."""
+    kind, seed, end, overrides, count = args
+    return simulate(kind, seed, end, overrides=overrides, count=count)
 
 
 if __name__ == "__main__":

@@ -28,6 +28,10 @@ __all__ = ["ParameterError", "Parameters", "PARAMETER_TABLE", "ACCURACY_PRESETS"
 
 # --- limits (docs/model.md, "Limits"): what one run may ask for, with headroom over
 # every shipped scene, env and validation experiment --------------------------------
+#: Chipmunk's default contact slop, the single-precision literal 0.1f as a double
+#: (pymunk's Space starts with it; the reference code never changes it).
+CHIPMUNK_SLOP = 0.10000000149011612
+
 #: The largest value an int64 array holds (counters, ids, iterations).
 INT64_MAX = 2**63 - 1
 #: The most simulated minutes a run, an episode or a mix time may reach (shipped scenes:
@@ -193,6 +197,12 @@ class Parameters:
         "birth cell, so they turn less readily than a free rod; 5 reproduces the "
         "reference's pipe and surface statistics best (4 to 6 do alike, 3 and below "
         "do not)", "", lo=0.0, lo_open=True, paper=False)
+    collision_slop: float = _p(
+        CHIPMUNK_SLOP, "Overlap a contact keeps at rest: the contact solver corrects only "
+        "what lies deeper (pymunk Space.collision_slop; the default is Chipmunk's 0.1f, "
+        "as in the reference code). Smaller values move the reference pipe closer and the "
+        "open surface further (docs/model.md, section 7)", "lattice units", lo=0.0,
+        hi=1.0, paper=False)
     iterations: int = _p(10, "Contact-solver iterations per physics step "
                          "(pymunk Space.iterations)", "", lo=1, hi=1000,
                          paper=False)

@@ -52,6 +52,7 @@ class World:
         self._inertia = params.rotational_inertia
         self.space = pymunk.Space()
         self.space.iterations = params.iterations
+        self.space.collision_slop = params.collision_slop
         self.space.damping = params.damping
         self.space.solver_mode = (pymunk.SolverMode.AUTO if params.solver_mode == "auto"
                                   else pymunk.SolverMode.BASELINE)

@@ -175,3 +175,28 @@ def test_the_direct_kernel_gives_the_same_sums_as_the_scipy_product(monkeypatch)
         slow = pressure.chain_pressure(n, ra, rb, depth, 0.1, 0.9)
         monkeypatch.undo()
         assert np.array_equal(fast, slow)
+
+
+@pytest.mark.parametrize("slop", [Parameters().collision_slop, 0.02])
+def test_a_grown_colony_rests_its_contacts_at_the_collision_slop(slop):
+    """The contact solver corrects only overlap beyond ``collision_slop``: in a colony
+    grown from 6 cells to about 75 on an open surface the median contact rests at the
+    slop (a smaller slop packs them shallower); the pressed ones go deeper."""
+    pop = [{"role": "recipient", "count": 6, "region": [80, 80, 120, 120]}]
+    sim = make_sim(("growth", "division"), seed=1, populations=pop, width=300, height=300,
+                   parameters={"collision_slop": slop})
+    assert sim.world.space.collision_slop == slop
+    sim.run(2010)
+    depth = sim.world.contacts()[2]
+    assert sim.cells.n > 50 and len(depth) > 80
+    assert abs(np.median(depth) - slop) < 0.1 * slop
+    assert np.mean(np.abs(depth - slop) < 0.1 * slop) > 0.3
+    assert np.percentile(depth, 90) > 5 * slop
+
+
+def test_the_default_slop_is_pymunks_own():
+    import pymunk
+
+    assert Parameters().collision_slop == pymunk.Space().collision_slop
+    with pytest.raises(ParameterError, match=r"collision_slop=-0\.1: expected .*\[0, 1\]"):
+        Parameters(collision_slop=-0.1)
