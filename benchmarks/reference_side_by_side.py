@@ -8,8 +8,10 @@ by, as mean and sd over replicates:
 * pipe: cells washed out by 600 and 900 min; over the samples of 600-900 min, the
   velocity slope over 20 min (1/min), the density of the centre box, the ordering
   (mean |cos| to the axis), the living cells and the overlap area over the cell
-  area; the living cells at 900 min;
-* surface: the living cells at 300 and 400 min;
+  area, the shapes each cell touches and the share blocked by the growth rule (touching
+  ``max_overlap`` or more); the living cells at 900 min;
+* surface: the living cells at 300 and 400 min, and over 300-400 min the shapes each
+  cell touches and the share blocked;
 
 and how many of the validation's reference statistics hold (``passed`` of ``rows``: every
 statistic at every sample time, judged as ``conjugation-env validate`` judges them).
@@ -60,10 +62,14 @@ def summarise(kind: str, results: list[dict]) -> dict[str, tuple[float, float]]:
         return float(np.mean(v)), float(np.std(v, ddof=1)) if len(v) > 1 else 0.0
 
     if kind == "surface":
-        return {"N_300": band(at("N", 300)), "N_400": band(at("N", 400))}
+        late = (t >= 300) & (t <= 400)
+        return {"N_300": band(at("N", 300)), "N_400": band(at("N", 400)),
+                **{f"{name}_300_400": band(np.nanmean(series(name)[:, late], axis=1))
+                   for name in ("mean_touching", "blocked_frac")}}
     late = (t >= 600) & (t <= 900)
     out = {"washed_600": band(at("washed", 600)), "washed_900": band(at("washed", 900))}
-    for name in ("vel_b_20", "density_centre", "ordering", "N", "overlap_frac"):
+    for name in ("vel_b_20", "density_centre", "ordering", "N", "overlap_frac",
+                 "mean_touching", "blocked_frac"):
         out[f"{name}_600_900"] = band(np.nanmean(series(name)[:, late], axis=1))
     out["N_900"] = band(at("N", 900))
     return out
