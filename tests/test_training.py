@@ -69,6 +69,33 @@ def test_train_save_load_evaluate(tmp_path):
     assert "| untouched | 2 |" in (out / "pairwise.md").read_text()
 
 
+def test_dqn_trains_on_mixing_with_the_shipped_settings_and_acts(tmp_path):
+    """The shipped DQN YAML for Mixing-v0 (a budget like PPO's, exploration decaying over
+    half of it) trains a few hundred steps on a short episode grid, and the saved
+    model acts behind ``dqn:PATH``."""
+    import torch
+
+    from agents import SB3Policy, make_agent
+    from conjugation_env.envs import make
+    from training.train import load_hyperparams, train
+
+    torch.set_num_threads(1)
+    hp = load_hyperparams("dqn", ENV)
+    assert hp["n_timesteps"] == 16000 and hp["gamma"] == 1.0
+    assert hp["buffer_size"] >= hp["n_timesteps"]  # every transition of a run is kept
+    hp.update(policy="MlpPolicy", learning_starts=32, env_kwargs=KW)
+    path = train(ENV, "dqn", timesteps=192, seed=2, out=tmp_path / "train",
+                 hyperparams=hp, eval_freq=96, eval_episodes=1, save_freq=96,
+                 progress_bar=False, verbose=0, echo=lambda s: None)
+    assert path.is_file()
+    env = make(ENV, **KW)
+    agent = make_agent(f"dqn:{path}", env)
+    assert isinstance(agent, SB3Policy)
+    obs, info = env.reset(seed=10_000)
+    assert env.action_space.contains(agent.act(obs, info))
+    env.close()
+
+
 def test_cli_evaluate_and_train_help(tmp_path):
     from click.testing import CliRunner
 
