@@ -33,6 +33,7 @@ import resource
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -110,10 +111,10 @@ def main() -> None:
     t0 = time.process_time()
     end = KINDS[args.kind][1]
     wall = time.perf_counter()
-    seeds = [1000 + k for k in range(args.seeds)]
+    replicate = partial(simulate, args.kind, minutes=end, overrides=overrides,
+                        count=args.count)
     with ProcessPoolExecutor(args.workers) as pool:
-        results = list(pool.map(_one, [(args.kind, s, end, overrides, args.count)
-                                       for s in seeds]))
+        results = list(pool.map(replicate, [1000 + k for k in range(args.seeds)]))
     stats = summarise(args.kind, results)
     passed, rows, failing = verdicts(args.kind, results)
     cpu = time.process_time() - t0 + _children_cpu()
@@ -128,12 +129,6 @@ def _children_cpu() -> float:
     """CPU seconds of the finished worker processes (user + system)."""
     r = resource.getrusage(resource.RUSAGE_CHILDREN)
     return r.ru_utime + r.ru_stime
-
-
-def _one(args: tuple) -> dict:
-    """One replicate (a picklable entry point for the worker processes)."""
-    kind, seed, end, overrides, count = args
-    return simulate(kind, seed, end, overrides=overrides, count=count)
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
 """benchmarks/reference_side_by_side.py: the starting count and overrides reach the runs."""
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -29,8 +30,6 @@ def test_a_bad_override_is_refused_with_its_range():
 def test_the_printout_judges_every_reference_statistic_with_workers():
     """Two worker processes, an override: the JSON line carries the headline figures and
     the validation's verdict on every surface statistic (24 rows at the full 400 min)."""
-    import json
-
     res = subprocess.run([sys.executable, str(SCRIPT), "surface", "--seeds", "2",
                           "--workers", "2", "--set", "collision_slop=0.05"],
                          capture_output=True, text=True, timeout=300, check=True)

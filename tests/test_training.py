@@ -20,11 +20,23 @@ ROOT = Path(__file__).resolve().parents[1]
 KW = {"flat_obs": True, "start_minutes": 10.0, "end_minutes": 30.0, "decision_minutes": 5.0}
 
 
+def assert_saved_model_acts(algo: str, path: Path) -> None:
+    """The model saved at ``path`` loads behind ``algo:PATH`` as an SB3Policy and gives
+    an action of the env's space on a held-out seed."""
+    from agents import SB3Policy, make_agent
+    from conjugation_env.envs import make
+
+    env = make(ENV, **KW)
+    agent = make_agent(f"{algo}:{path}", env)
+    assert isinstance(agent, SB3Policy)
+    obs, info = env.reset(seed=10_000)
+    assert env.action_space.contains(agent.act(obs, info))
+    env.close()
+
+
 def test_train_save_load_evaluate(tmp_path):
     import torch
 
-    from agents import SB3Policy, make_agent
-    from conjugation_env.envs import make
     from training.evaluate import SUMMARY_COLUMNS, evaluate
     from training.train import load_hyperparams, train
 
@@ -37,12 +49,7 @@ def test_train_save_load_evaluate(tmp_path):
                  progress_bar=False, verbose=0, echo=lambda s: None)
     assert path.is_file() and (path.parent / "best" / "best_model.zip").is_file()
 
-    env = make(ENV, **KW)
-    agent = make_agent(f"ppo:{path}", env)
-    assert isinstance(agent, SB3Policy)
-    obs, info = env.reset(seed=10_000)
-    assert env.action_space.contains(agent.act(obs, info))
-    env.close()
+    assert_saved_model_acts("ppo", path)
 
     out = tmp_path / "eval"
     res = evaluate(ENV, ["untouched", f"ppo:{path}"], episodes=2, out=out, env_kwargs=KW,
@@ -75,8 +82,6 @@ def test_dqn_trains_on_mixing_with_the_shipped_settings_and_acts(tmp_path):
     model acts behind ``dqn:PATH``."""
     import torch
 
-    from agents import SB3Policy, make_agent
-    from conjugation_env.envs import make
     from training.train import load_hyperparams, train
 
     torch.set_num_threads(1)
@@ -88,12 +93,7 @@ def test_dqn_trains_on_mixing_with_the_shipped_settings_and_acts(tmp_path):
                  hyperparams=hp, eval_freq=96, eval_episodes=1, save_freq=96,
                  progress_bar=False, verbose=0, echo=lambda s: None)
     assert path.is_file()
-    env = make(ENV, **KW)
-    agent = make_agent(f"dqn:{path}", env)
-    assert isinstance(agent, SB3Policy)
-    obs, info = env.reset(seed=10_000)
-    assert env.action_space.contains(agent.act(obs, info))
-    env.close()
+    assert_saved_model_acts("dqn", path)
 
 
 def test_cli_evaluate_and_train_help(tmp_path):
