@@ -148,7 +148,7 @@ def sample_metrics(sim: Simulator, previous: Positions | None = None) -> dict[st
         x0, y0, x1, y1 = scene.monitor_region
         inside = (xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1)
         lengths = p.length + cells.elongation[inside]
-        area = rod_area(p.width, lengths).sum() if inside.any() else 0.0
+        area = rod_area(p.width, lengths, p.end_rounding).sum() if inside.any() else 0.0
         row["cells_in_region"] = int(np.count_nonzero(inside))
         row["density"] = float(area / ((x1 - x0) * (y1 - y0)))
         axis = math.radians(scene.axis)

@@ -203,6 +203,12 @@ class Parameters:
         "as in the reference code). Smaller values move the reference pipe closer and the "
         "open surface further (docs/model.md, section 7)", "lattice units", lo=0.0,
         hi=1.0, paper=False)
+    end_rounding: float = _p(
+        1.0, "Corner radius of a cell's outline as a fraction of width: 1 is the capsule "
+        "(round ends, the default); below 1 a rounded rectangle whose ends are flat over "
+        "2*width*(1 - end_rounding). The reference code's chamfered polygons are close to "
+        "0.6 (docs/model.md, section 7)", "fraction of width", lo=0.0, lo_open=True,
+        hi=1.0, paper=False)
     iterations: int = _p(10, "Contact-solver iterations per physics step "
                          "(pymunk Space.iterations)", "", lo=1, hi=1000,
                          paper=False)
@@ -259,7 +265,7 @@ class Parameters:
     @property
     def cell_density(self) -> float:
         """Mass per unit area, so that a cell at birth length has ``bac_mass``."""
-        return self.bac_mass / rod_area(self.width, self.length)
+        return self.bac_mass / rod_area(self.width, self.length, self.end_rounding)
 
     @property
     def program_dt(self) -> float:
@@ -381,10 +387,15 @@ def accuracy_preset(name: Any) -> dict[str, Any]:
     return dict(ACCURACY_PRESETS[name])
 
 
-def rod_area(width: float, length: float) -> float:
-    """Area of a rounded rod of radius ``width`` and tip-to-tip ``length`` (square
-    lattice units; ``length`` may be an array of lengths)."""
-    return 2.0 * width * (length - 2.0 * width) + math.pi * width * width
+def rod_area(width: float, length: float, rounding: float = 1.0) -> float:
+    """Area of a rod of half-width ``width`` and tip-to-tip ``length`` whose corners are
+    rounded with radius ``rounding * width`` (square lattice units; ``length`` may be an
+    array of lengths).  ``rounding`` 1 is the capsule, 2 w (L - 2 w) + pi w^2; a rounded
+    rectangle loses (4 - pi) r^2 of its bounding 2 w L."""
+    if rounding == 1.0:  # the capsule, in the form every earlier trajectory used
+        return 2.0 * width * (length - 2.0 * width) + math.pi * width * width
+    r = rounding * width
+    return 2.0 * width * length - (4.0 - math.pi) * r * r
 
 
 def _kind(f: dataclasses.Field) -> type:

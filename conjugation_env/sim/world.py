@@ -50,6 +50,9 @@ class World:
         self._density = params.cell_density
         #: Multiplier of every cell's moment of inertia (``rotational_inertia``).
         self._inertia = params.rotational_inertia
+        #: Corner radius of the outline (lattice units); ``width``: a capsule (a
+        #: ``Segment``), below it a rounded rectangle (a ``Poly`` with that radius).
+        self._corner = params.end_rounding * params.width
         self.space = pymunk.Space()
         self.space.iterations = params.iterations
         self.space.collision_slop = params.collision_slop
@@ -75,7 +78,7 @@ class World:
         if self.walls:
             self.space.add(*self.walls)
         self.bodies: list[pymunk.Body] = []
-        self.shapes: list[pymunk.Segment] = []
+        self.shapes: list[pymunk.Shape] = []
         self.body_ids = np.zeros(0, dtype=np.uintp)
         self._ids_list: list[int] = []
         self._buf = batch.Buffer()
@@ -116,7 +119,8 @@ class World:
     # --- shapes -----------------------------------------------------------
     def rod_mass(self, total_length: float) -> float:
         """Mass of a rod of tip-to-tip ``total_length`` at the cell density."""
-        return self._density * rod_area(self.params.width, total_length)
+        return self._density * rod_area(self.params.width, total_length,
+                                        self.params.end_rounding)
 
     def add_cell(self, x: float, y: float, angle: float, total_length: float,
                  velocity: tuple[float, float] = (0.0, 0.0),
@@ -128,8 +132,7 @@ class World:
         body.angle = angle
         body.velocity = velocity
         body.angular_velocity = angular_velocity
-        half = 0.5 * total_length - self.params.width
-        shape = pymunk.Segment(body, (-half, 0.0), (half, 0.0), self.params.width)
+        shape = self._outline(body, total_length)
         shape.mass = self.rod_mass(total_length)
         shape.friction = self.params.bac_friction
         shape.filter = CELL_FILTER
@@ -141,6 +144,22 @@ class World:
         self._ids_list.append(body.id)
         self._changed()
 
+    def _rounded(self) -> bool:
+        return self._corner < self.params.width
+
+    def _corners(self, total_length: float) -> list[tuple[float, float]]:
+        """The inner rectangle of a rounded-rectangle outline (body coordinates)."""
+        hx = 0.5 * total_length - self._corner
+        hy = self.params.width - self._corner
+        return [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
+
+    def _outline(self, body: pymunk.Body, total_length: float) -> pymunk.Shape:
+        """The cell's shape: a capsule (``Segment``) or a rounded rectangle (``Poly``)."""
+        if self._rounded():
+            return pymunk.Poly(body, self._corners(total_length), radius=self._corner)
+        half = 0.5 * total_length - self.params.width
+        return pymunk.Segment(body, (-half, 0.0), (half, 0.0), self.params.width)
+
     def set_lengths(self, rows: np.ndarray, total_lengths: np.ndarray) -> None:
         """Resize rods in place (springs stay attached); mass follows the area.
 
@@ -150,6 +169,9 @@ class World:
         recomputes the body's mass and moment from the new geometry, and the
         moment is then scaled by ``rotational_inertia``).
         """
+        if self._rounded():
+            self._set_rounded_lengths(rows, total_lengths)
+            return
         half = 0.5 * np.asarray(total_lengths, dtype=float) - self.params.width
         mass = self._density * rod_area(self.params.width, np.asarray(total_lengths, float))
         shapes, set_ends, set_mass = self.shapes, _lib.cpSegmentShapeSetEndpoints, \
@@ -164,6 +186,19 @@ class World:
             if inertia != 1.0:
                 cb = bodies[row]._body
                 set_moment(cb, inertia * get_moment(cb))
+
+    def _set_rounded_lengths(self, rows: np.ndarray, total_lengths: np.ndarray) -> None:
+        """:meth:`set_lengths` for rounded rectangles (one pymunk call per cell)."""
+        lengths = np.asarray(total_lengths, dtype=float)
+        mass = self._density * rod_area(self.params.width, lengths, self.params.end_rounding)
+        for row, length, m in zip(np.asarray(rows).tolist(), lengths.tolist(), mass.tolist(),
+                                  strict=True):
+            shape = self.shapes[row]
+            shape.unsafe_set_vertices(self._corners(length))
+            shape.mass = m
+            if self._inertia != 1.0:
+                body = self.bodies[row]
+                body.moment = self._inertia * body.moment
 
     def remove_row(self, row: int) -> None:
         """Remove the body of ``row``; the last row moves into it (as in pymunk)."""

@@ -124,14 +124,17 @@ def cell_axes(xy: np.ndarray, angle: np.ndarray, length: np.ndarray, w: float
     return xy - u, xy + u
 
 
-def overlap_shares(p: np.ndarray, q: np.ndarray, w: float) -> tuple[float, float]:
+def overlap_shares(p: np.ndarray, q: np.ndarray, w: float, rounding: float = 1.0
+                   ) -> tuple[float, float]:
     """``(overlap_frac, max_cell_overlap_frac)`` of capsules ``p``-``q``: the summed
     overlap of every pair (once) over the total area, and the largest share of one
-    cell's area overlapped by the others (0, 0 for fewer than 2 cells)."""
+    cell's area overlapped by the others (0, 0 for fewer than 2 cells).  The cells'
+    areas follow their outline (``rounding``: :func:`~..sim.params.rod_area`); the pair
+    overlaps are those of capsules, an approximation for rounded rectangles."""
     n = len(p)
     if n < 2:
         return 0.0, 0.0
-    area = rod_area(w, np.linalg.norm(q - p, axis=1) + 2 * w)
+    area = rod_area(w, np.linalg.norm(q - p, axis=1) + 2 * w, rounding)
     centre = 0.5 * (p + q)
     reach = float(np.max(np.linalg.norm(q - p, axis=1))) + 2 * w  # centres nearer can overlap
     pairs = cKDTree(centre).query_pairs(reach, output_type="ndarray")
@@ -146,10 +149,13 @@ def overlap_shares(p: np.ndarray, q: np.ndarray, w: float) -> tuple[float, float
 
 
 def box_density(p: np.ndarray, q: np.ndarray, w: float,
-                box: tuple[float, float, float, float] = REGION) -> tuple[float, float, int]:
+                box: tuple[float, float, float, float] = REGION, *, rounding: float = 1.0
+                ) -> tuple[float, float, int]:
     """``(density, density_centre, n_region)`` in ``box``: outline area clipped to it,
     the full area of the cells whose centre has ``x0 <= x < x1`` (and y in the box),
-    both over its area, and the number of those cells."""
+    both over its area, and the number of those cells.  ``density_centre`` takes the
+    outline's own area (``rounding``); the clipped ``density`` clips capsules, an
+    approximation for rounded rectangles."""
     x0, y0, x1, y1 = box
     size = (x1 - x0) * (y1 - y0)
     if len(p) == 0:
@@ -157,7 +163,7 @@ def box_density(p: np.ndarray, q: np.ndarray, w: float,
     centre = 0.5 * (p + q)
     inside = ((centre[:, 0] >= x0) & (centre[:, 0] < x1) & (centre[:, 1] >= y0)
               & (centre[:, 1] <= y1))
-    area = rod_area(w, np.linalg.norm(q - p, axis=1) + 2 * w)
+    area = rod_area(w, np.linalg.norm(q - p, axis=1) + 2 * w, rounding)
     return (float(capsule_box_areas(p, q, w, box).sum() / size),
             float(area[inside].sum() / size), int(inside.sum()))
 
@@ -330,8 +336,10 @@ class Recorder:
               pa: np.ndarray, qa: np.ndarray, touching: np.ndarray) -> dict[str, float]:
         w = sim.params.width
         row: dict[str, float] = {}
-        row["density"], row["density_centre"], row["n_region"] = box_density(pa, qa, w)
-        row["overlap_frac"], row["max_cell_overlap_frac"] = overlap_shares(pa, qa, w)
+        rounding = sim.params.end_rounding
+        row["density"], row["density_centre"], row["n_region"] = box_density(pa, qa, w,
+                                                                            rounding=rounding)
+        row["overlap_frac"], row["max_cell_overlap_frac"] = overlap_shares(pa, qa, w, rounding)
         band = (xy[:, 0] >= REGION[0]) & (xy[:, 0] < REGION[2])
         row["ordering_region"] = (float(np.mean(np.abs(np.cos(angle[band]))))
                                   if band.any() else math.nan)
