@@ -17,6 +17,7 @@ default (``--clock wall`` for elapsed time): on a shared machine the wall clock
 also counts the time other processes held the core.
 
     python benchmarks/overhead.py --cells 2000
+    python benchmarks/overhead.py --cells 500 2000 --set end_rounding=0.6   # flat ends
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import pymunk
 
 from conjugation_env.runs import RunSpec
 from conjugation_env.sim import Simulator, scene_from_mapping
+from conjugation_env.sim.params import ParameterError, Parameters
 from conjugation_env.sim.world import World
 
 
@@ -116,10 +118,17 @@ def main() -> None:
                     help="iterations timed per round (default: growth_speed, one cycle)")
     ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
                     help="thread CPU time (default; robust on a shared machine) or wall time")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="parameter override of the colony (repeatable)")
     args = ap.parse_args()
+    try:
+        params = dict(Parameters.parse_assignment(a) for a in args.set)
+        Parameters(**params)
+    except (ParameterError, TypeError) as e:
+        ap.error(str(e))
     ratio = float("nan")
     for n in args.cells:
-        r = measure(n, args.rounds, args.steps, clock=args.clock)
+        r = measure(n, args.rounds, args.steps, clock=args.clock, params=params)
         shares = "  ".join(f"{k} {100 * v:.0f}%" for k, v in r["shares"].items())
         print(f"cells={r['cells']:5d}  iteration {r['sim_ms']:.3f} ms  bare step "
               f"{r['bare_ms']:.3f} ms  ratio {r['ratio']:.3f} (rounds {r['ratio_lo']:.3f}-"

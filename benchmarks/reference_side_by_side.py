@@ -1,9 +1,9 @@
 """The mechanics issue's headline statistics of the reference code's pipe and surface.
 
 Runs ``reference_pipe`` (900 min) or ``reference_surface`` (400 min) for ``--seeds``
-replicates (seeds 1000 + k, as the validation) with optional parameter overrides and
-an optional starting cell count, and prints the statistics the mechanics were judged
-by, as mean and sd over replicates:
+replicates (seeds ``--first-seed`` + k; default 1000 + k, as the validation) with
+optional parameter overrides and an optional starting cell count, and prints the
+statistics the mechanics were judged by, as mean and sd over replicates:
 
 * pipe: cells washed out by 600 and 900 min; over the samples of 600-900 min, the
   velocity slope over 20 min (1/min), the density of the centre box, the ordering
@@ -24,6 +24,7 @@ tables, is the validation's experiment 6 (``conjugation-env validate``).  Exampl
     python benchmarks/reference_side_by_side.py pipe --set compression_guard=false
     python benchmarks/reference_side_by_side.py surface --seeds 20
     python benchmarks/reference_side_by_side.py pipe --set collision_slop=0.02 --workers 2
+    python benchmarks/reference_side_by_side.py pipe --first-seed 2000   # another seed set
 """
 from __future__ import annotations
 
@@ -94,11 +95,15 @@ def main() -> None:
                     help="starting cells of every population (default: the scene's)")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="parameter override (repeatable)")
+    ap.add_argument("--first-seed", type=int, default=1000,
+                    help="seed of the first replicate (default 1000, the validation's)")
     ap.add_argument("--workers", type=int, default=1,
                     help="processes running replicates side by side (default 1)")
     args = ap.parse_args()
     if args.seeds < 1:
         ap.error(f"--seeds={args.seeds}: expected >= 1")
+    if args.first_seed < 0:
+        ap.error(f"--first-seed={args.first_seed}: expected >= 0")
     if args.count is not None and args.count < 1:
         ap.error(f"--count={args.count}: expected >= 1")
     if args.workers < 1:
@@ -114,11 +119,12 @@ def main() -> None:
     replicate = partial(simulate, args.kind, minutes=end, overrides=overrides,
                         count=args.count)
     with ProcessPoolExecutor(args.workers) as pool:
-        results = list(pool.map(replicate, [1000 + k for k in range(args.seeds)]))
+        results = list(pool.map(replicate, [args.first_seed + k for k in range(args.seeds)]))
     stats = summarise(args.kind, results)
     passed, rows, failing = verdicts(args.kind, results)
     cpu = time.process_time() - t0 + _children_cpu()
-    print(json.dumps({"kind": args.kind, "seeds": args.seeds, "count": args.count,
+    print(json.dumps({"kind": args.kind, "seeds": args.seeds, "first_seed": args.first_seed,
+                      "count": args.count,
                       "overrides": overrides, "cpu_s": round(cpu, 1),
                       "wall_s": round(time.perf_counter() - wall, 1),
                       **{k: [round(m, 5), round(s, 5)] for k, (m, s) in stats.items()},

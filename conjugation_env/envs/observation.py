@@ -174,7 +174,8 @@ def check_grid_shape(value: Any) -> tuple[int, int]:
 
 def occupancy_grid(centres: np.ndarray, angles: np.ndarray, lengths: np.ndarray,
                    channel: np.ndarray, *, cell_width: float, domain: tuple[float, float],
-                   shape: tuple[int, int], channels: int = len(CHANNELS)) -> np.ndarray:
+                   shape: tuple[int, int], channels: int = len(CHANNELS),
+                   rounding: float = 1.0) -> np.ndarray:
     """Area fraction covered by each channel's rods in each bin, ``(channels, H, W)``
     float32 in [0, 1] (layout in the module docstring).
 
@@ -182,7 +183,8 @@ def occupancy_grid(centres: np.ndarray, angles: np.ndarray, lengths: np.ndarray,
     ``angles`` ``(n,)`` in radians, ``channel`` ``(n,)`` integers in
     ``[0, channels)``; ``cell_width`` is the model's ``width`` (the rod radius,
     lattice units); ``domain`` is ``(width, height)`` in lattice units and
-    ``shape`` ``(H, W)`` in bins.
+    ``shape`` ``(H, W)`` in bins; ``rounding`` the outline's ``end_rounding`` (a
+    rod's area, :func:`~conjugation_env.sim.params.rod_area`).
     """
     rows, cols = shape
     out = np.zeros(channels * rows * cols, dtype=np.float64)
@@ -202,7 +204,8 @@ def occupancy_grid(centres: np.ndarray, angles: np.ndarray, lengths: np.ndarray,
         row = rows - 1 - np.floor(py * (rows / height)).astype(np.int64)
         inside = (col >= 0) & (col < cols) & (row >= 0) & (row < rows)
         which = np.repeat(ch, SAMPLES_PER_CELL)
-        share = np.repeat(rod_area(cell_width, lengths) / SAMPLES_PER_CELL, SAMPLES_PER_CELL)
+        share = np.repeat(rod_area(cell_width, lengths, rounding) / SAMPLES_PER_CELL,
+                          SAMPLES_PER_CELL)
         index = (which * rows + row) * cols + col
         out += np.bincount(index[inside], weights=share[inside], minlength=out.size)
         out /= (width / cols) * (height / rows)
@@ -219,12 +222,14 @@ def role_grid(sim: Simulator, shape: tuple[int, int]) -> np.ndarray:
     """The colony of ``sim`` by role, ``(3, H, W)`` float32 in [0, 1] (:data:`CHANNELS`)."""
     return occupancy_grid(sim.world.positions(), sim.world.angles(), rod_lengths(sim),
                           sim.cells.role, cell_width=sim.params.width,
-                          domain=(sim.scene.width, sim.scene.height), shape=shape)
+                          domain=(sim.scene.width, sim.scene.height), shape=shape,
+                          rounding=sim.params.end_rounding)
 
 
 def capacity(scene: Scene, params: Parameters) -> float:
     """Cells of mean length (1.5 x birth length) that would tile the whole window."""
-    return float(scene.width * scene.height / rod_area(params.width, 1.5 * params.length))
+    return float(scene.width * scene.height / rod_area(params.width, 1.5 * params.length,
+                                                        params.end_rounding))
 
 
 def washed_out_by_role(sim: Simulator) -> dict[str, int]:

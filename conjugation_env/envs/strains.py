@@ -507,7 +507,7 @@ class StrainsParallelEnv(EngineSettings, ParallelEnv):
         return occupancy_grid(sim.world.positions(), sim.world.angles(), rod_lengths(sim),
                               sim.cells.strain, cell_width=sim.params.width,
                               domain=(sim.scene.width, sim.scene.height), shape=self.grid_shape,
-                              channels=self.n_strains)
+                              channels=self.n_strains, rounding=sim.params.end_rounding)
 
     def _observations(self, agents: list[str]) -> dict[str, Any]:
         sim = self.engine.sim

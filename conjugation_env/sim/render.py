@@ -40,6 +40,7 @@ if TYPE_CHECKING:
     from .simulator import Simulator
 
 __all__ = ["ROLE_COLOURS", "STRAIN_COLOURS", "COLOUR_MODES", "BACKGROUND", "capsule_polygons",
+           "rounded_rect_polygons",
            "resolve_gfp_scale", "check_colours", "draw_colony", "draw_flow_arrows", "render_rgb",
            "MovieWriter", "save_colony_png", "save_timeseries_png", "timeseries_figure",
            "TIMESERIES_PANELS"]
@@ -76,6 +77,29 @@ def capsule_polygons(xy: np.ndarray, angle: np.ndarray, half_core: np.ndarray,
     right = cap[None, :, :] + np.stack([half_core, np.zeros_like(half_core)], -1)[:, None, :]
     left = -cap[None, :, :] - np.stack([half_core, np.zeros_like(half_core)], -1)[:, None, :]
     local = np.concatenate([right, left], axis=1)
+    c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
+    x = local[..., 0] * c - local[..., 1] * s + xy[:, 0:1]
+    y = local[..., 0] * s + local[..., 1] * c + xy[:, 1:2]
+    return np.stack([x, y], axis=-1)
+
+
+def rounded_rect_polygons(xy: np.ndarray, angle: np.ndarray, length: np.ndarray,
+                          half_width: float, corner: float, arc_points: int = 4
+                          ) -> np.ndarray:
+    """Outlines of rods of tip-to-tip ``length`` and half-width ``half_width`` whose
+    corners are rounded with radius ``corner`` (lattice units; the cells of
+    ``end_rounding`` < 1), shape ``(n, 4*arc_points, 2)``, all at once."""
+    t = np.linspace(0.0, np.pi / 2, arc_points)
+    quarter = np.stack([np.cos(t), np.sin(t)], axis=-1) * corner       # (k, 2)
+    hx = 0.5 * np.asarray(length, dtype=float) - corner               # core half-length
+    hy = half_width - corner
+    parts = []
+    for turn, (sx, sy) in enumerate(((1, 1), (-1, 1), (-1, -1), (1, -1))):
+        c, s = np.cos(turn * np.pi / 2), np.sin(turn * np.pi / 2)      # quarter ``turn``
+        arc = quarter @ np.array([[c, s], [-s, c]])
+        parts.append(arc[None, :, :] + np.stack([sx * hx, np.full_like(hx, sy * hy)],
+                                                -1)[:, None, :])
+    local = np.concatenate(parts, axis=1)
     c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
     x = local[..., 0] * c - local[..., 1] * s + xy[:, 0:1]
     y = local[..., 0] * s + local[..., 1] * c + xy[:, 1:2]
@@ -193,8 +217,13 @@ def draw_colony(sim: Simulator, ax, flow_arrows: bool = False,
         ax.add_patch(Circle(o.center, o.radius, color=WALL_COLOUR))
     if cells.n:
         xy = sim.world.positions()
-        half = 0.5 * (p.length + cells.elongation) - p.width
-        polys = capsule_polygons(xy, sim.world.angles(), half.astype(float), p.width)
+        if p.end_rounding < 1.0:  # flat-ended cells, as the physics sees them
+            polys = rounded_rect_polygons(xy, sim.world.angles(),
+                                          (p.length + cells.elongation).astype(float),
+                                          p.width, p.end_rounding * p.width)
+        else:
+            half = 0.5 * (p.length + cells.elongation) - p.width
+            polys = capsule_polygons(xy, sim.world.angles(), half.astype(float), p.width)
         fill, carrier = _cell_colours(sim, colours)
         if sim.program is not None and cells.n_species:  # species 0 as GFP, role as outline
             ax.add_collection(PolyCollection(polys, facecolors=_faces(sim, gfp_scale),

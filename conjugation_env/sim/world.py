@@ -1,9 +1,12 @@
 """The physics view of the cell rows: a pymunk 7 space of rounded rods.
 
-Each living cell is one dynamic body carrying one ``Segment`` shape of radius
-``width`` (a rounded rod).  Its body-local frame has the rod's centre at the
-origin and its axis along +x, so a pilus anchored at (0, 0) is anchored at the
-cell centre.  Mass follows a constant density (``Parameters.cell_density``).
+Each living cell is one dynamic body carrying one shape: by default a
+``Segment`` of radius ``width`` (a capsule); with ``end_rounding`` below 1 a
+``Poly`` of the inner rectangle with corner radius ``end_rounding * width`` (a
+flat-ended rounded rectangle of the same width and length).  Its body-local
+frame has the rod's centre at the origin and its axis along +x, so a pilus
+anchored at (0, 0) is anchored at the cell centre.  Mass follows a constant
+density (``Parameters.cell_density``).
 
 Body rows are kept in pymunk's native body order, so bulk reads and writes
 with :mod:`pymunk.batch` map one-to-one onto the cell rows; removals use the
@@ -188,17 +191,24 @@ class World:
                 set_moment(cb, inertia * get_moment(cb))
 
     def _set_rounded_lengths(self, rows: np.ndarray, total_lengths: np.ndarray) -> None:
-        """:meth:`set_lengths` for rounded rectangles (one pymunk call per cell)."""
+        """:meth:`set_lengths` for rounded rectangles (``cpPolyShapeSetVertsRaw``, what
+        ``Poly.unsafe_set_vertices`` calls, with the inner rectangle's corners)."""
         lengths = np.asarray(total_lengths, dtype=float)
+        hx = 0.5 * lengths - self._corner
+        hy = self.params.width - self._corner
         mass = self._density * rod_area(self.params.width, lengths, self.params.end_rounding)
-        for row, length, m in zip(np.asarray(rows).tolist(), lengths.tolist(), mass.tolist(),
-                                  strict=True):
-            shape = self.shapes[row]
-            shape.unsafe_set_vertices(self._corners(length))
-            shape.mass = m
-            if self._inertia != 1.0:
-                body = self.bodies[row]
-                body.moment = self._inertia * body.moment
+        shapes, set_verts, set_mass = self.shapes, _lib.cpPolyShapeSetVertsRaw, \
+            _lib.cpShapeSetMass
+        inertia, bodies = self._inertia, self.bodies
+        get_moment, set_moment = _lib.cpBodyGetMoment, _lib.cpBodySetMoment
+        for row, h, m in zip(np.asarray(rows).tolist(), hx.tolist(), mass.tolist(),
+                             strict=True):
+            cp = shapes[row]._shape
+            set_verts(cp, 4, [(-h, -hy), (h, -hy), (h, hy), (-h, hy)])
+            set_mass(cp, m)
+            if inertia != 1.0:
+                cb = bodies[row]._body
+                set_moment(cb, inertia * get_moment(cb))
 
     def remove_row(self, row: int) -> None:
         """Remove the body of ``row``; the last row moves into it (as in pymunk)."""
@@ -366,11 +376,15 @@ class World:
     def rod_moment(self, total_length: np.ndarray, mass: np.ndarray | None = None
                    ) -> np.ndarray:
         """Moment of inertia of rods of tip-to-tip ``total_length`` about their centres
-        (pymunk's, for the capsule's mass, times ``rotational_inertia``); ``mass``: the
-        rods' :meth:`rod_mass` when the caller has it already."""
+        (pymunk's, for the outline's mass, times ``rotational_inertia``: for a rounded
+        rectangle pymunk takes the moment of its inner rectangle, ignoring the corner
+        radius); ``mass``: the rods' :meth:`rod_mass` when the caller has it already."""
         length = np.asarray(total_length, dtype=float)
         w = self.params.width
         m = self.rod_mass(length) if mass is None else mass
+        if self._rounded():
+            hx, hy = 0.5 * length - self._corner, w - self._corner
+            return self._inertia * m * (hx * hx + hy * hy) / 3.0
         return self._inertia * m * (length * length + 4 * w * w) / 12.0
 
     def set_poses(self, xy: np.ndarray, angle: np.ndarray) -> None:

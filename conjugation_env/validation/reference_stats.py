@@ -75,7 +75,15 @@ from ..sim.cells import DIVIDED, DONOR, RECIPIENT, TRANSCONJUGANT, WASHED_OUT
 from ..sim.metrics import Positions, matched_centres, tracked_positions
 from ..sim.params import rod_area
 from ..sim.simulator import Simulator
-from .capsules import capsule_box_areas, capsule_pair_areas, segment_distances
+from .capsules import (
+    capsule_box_areas,
+    capsule_pair_areas,
+    rounded_box_areas,
+    rounded_pair_areas,
+    rounded_reach,
+    rounded_wall_distances,
+    segment_distances,
+)
 from .stats import nan_mean
 
 __all__ = ["PIPE_SERIES", "SURFACE_SERIES", "PIPE_SCALARS", "SURFACE_SCALARS", "REGION",
@@ -126,24 +134,29 @@ def cell_axes(xy: np.ndarray, angle: np.ndarray, length: np.ndarray, w: float
 
 def overlap_shares(p: np.ndarray, q: np.ndarray, w: float, rounding: float = 1.0
                    ) -> tuple[float, float]:
-    """``(overlap_frac, max_cell_overlap_frac)`` of capsules ``p``-``q``: the summed
-    overlap of every pair (once) over the total area, and the largest share of one
-    cell's area overlapped by the others (0, 0 for fewer than 2 cells).  The cells'
-    areas follow their outline (``rounding``: :func:`~..sim.params.rod_area`); the pair
-    overlaps are those of capsules, an approximation for rounded rectangles."""
+    """``(overlap_frac, max_cell_overlap_frac)`` of cells with axis ends ``p``-``q``: the
+    summed overlap of every pair (once) over the total area, and the largest share of
+    one cell's area overlapped by the others (0, 0 for fewer than 2 cells).  Exact for
+    either outline: capsules (``rounding`` 1) or rounded rectangles of corner radius
+    ``rounding * w`` (see :func:`~..sim.params.rod_area`)."""
     n = len(p)
     if n < 2:
         return 0.0, 0.0
     area = rod_area(w, np.linalg.norm(q - p, axis=1) + 2 * w, rounding)
     centre = 0.5 * (p + q)
-    reach = float(np.max(np.linalg.norm(q - p, axis=1))) + 2 * w  # centres nearer can overlap
+    # every outline point lies within ``bound`` of its axis segment
+    bound = w if rounding == 1.0 else rounded_reach(w, rounding * w)
+    reach = float(np.max(np.linalg.norm(q - p, axis=1))) + 2 * bound  # nearer can overlap
     pairs = cKDTree(centre).query_pairs(reach, output_type="ndarray")
     if len(pairs) == 0:
         return 0.0, 0.0
     i, j = pairs[:, 0], pairs[:, 1]
-    near = segment_distances(p[i], q[i], p[j], q[j]) < 2 * w
+    near = segment_distances(p[i], q[i], p[j], q[j]) < 2 * bound
     i, j = i[near], j[near]
-    shared = capsule_pair_areas(p[i], q[i], p[j], q[j], w)
+    if rounding == 1.0:
+        shared = capsule_pair_areas(p[i], q[i], p[j], q[j], w)
+    else:
+        shared = rounded_pair_areas(p[i], q[i], p[j], q[j], w, rounding * w)
     per_cell = np.bincount(i, shared, minlength=n) + np.bincount(j, shared, minlength=n)
     return float(shared.sum() / area.sum()), float(np.max(per_cell / area))
 
@@ -153,9 +166,8 @@ def box_density(p: np.ndarray, q: np.ndarray, w: float,
                 ) -> tuple[float, float, int]:
     """``(density, density_centre, n_region)`` in ``box``: outline area clipped to it,
     the full area of the cells whose centre has ``x0 <= x < x1`` (and y in the box),
-    both over its area, and the number of those cells.  ``density_centre`` takes the
-    outline's own area (``rounding``); the clipped ``density`` clips capsules, an
-    approximation for rounded rectangles."""
+    both over its area, and the number of those cells; either outline (``rounding``, as
+    in :func:`overlap_shares`), exact."""
     x0, y0, x1, y1 = box
     size = (x1 - x0) * (y1 - y0)
     if len(p) == 0:
@@ -164,20 +176,27 @@ def box_density(p: np.ndarray, q: np.ndarray, w: float,
     inside = ((centre[:, 0] >= x0) & (centre[:, 0] < x1) & (centre[:, 1] >= y0)
               & (centre[:, 1] <= y1))
     area = rod_area(w, np.linalg.norm(q - p, axis=1) + 2 * w, rounding)
-    return (float(capsule_box_areas(p, q, w, box).sum() / size),
+    clipped = (capsule_box_areas(p, q, w, box) if rounding == 1.0
+               else rounded_box_areas(p, q, w, rounding * w, box))
+    return (float(clipped.sum() / size),
             float(area[inside].sum() / size), int(inside.sum()))
 
 
-def wall_reach(p: np.ndarray, q: np.ndarray, w: float, walls: list[tuple[Any, Any, float]]
-               ) -> np.ndarray:
-    """How far each capsule reaches beyond the surface of the walls (``(a, b,
-    radius)`` segments): the largest ``radius + w - distance`` over the walls
-    (negative: clear of every wall).  (n,), lattice units."""
+def wall_reach(p: np.ndarray, q: np.ndarray, w: float, walls: list[tuple[Any, Any, float]],
+               rounding: float = 1.0) -> np.ndarray:
+    """How far each cell reaches beyond the surface of the walls (``(a, b, radius)``
+    segments): the largest ``radius + r - distance`` over the walls, ``distance`` from
+    the wall's axis to the cell's core (its axis segment for a capsule, ``r = w``; its
+    inner rectangle for a rounded rectangle, ``r = rounding * w``); negative: clear of
+    every wall.  (n,), lattice units."""
     reach = np.full(len(p), -np.inf)
+    r = rounding * w
     for a, b, radius in walls:
         a, b = np.broadcast_to(np.asarray(a, float), p.shape), np.broadcast_to(
             np.asarray(b, float), p.shape)
-        reach = np.maximum(reach, radius + w - segment_distances(p, q, a, b))
+        distance = (segment_distances(p, q, a, b) if rounding == 1.0
+                    else rounded_wall_distances(p, q, w, r, a, b))
+        reach = np.maximum(reach, radius + (w if rounding == 1.0 else r) - distance)
     return reach
 
 
@@ -345,7 +364,7 @@ class Recorder:
                                   if band.any() else math.nan)
         row["blocked_frac_region"] = (float(np.mean(touching[band] >= sim.params.max_overlap))
                                       if band.any() else math.nan)
-        reach = wall_reach(pa, qa, w, self.walls)
+        reach = wall_reach(pa, qa, w, self.walls, rounding)
         row["n_wall_penetrating"] = int(np.count_nonzero(reach > PENETRATION))
         row["max_wall_penetration"] = float(max(0.0, reach.max())) if len(reach) else 0.0
         lo, hi = self.axis_band
@@ -424,7 +443,8 @@ class Recorder:
                                                      xy[:, 1] - 0.5 * sim.scene.height)))
                               if cells.n else math.nan)}
         if round(t) % SURFACE_OVERLAP_EVERY == 0:
-            row["overlap_frac"] = overlap_shares(pa, qa, sim.params.width)[0]
+            row["overlap_frac"] = overlap_shares(pa, qa, sim.params.width,
+                                                 sim.params.end_rounding)[0]
         return row
 
     # -- the result -------------------------------------------------------------

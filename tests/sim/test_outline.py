@@ -37,6 +37,19 @@ def test_rounded_cells_are_polygons_of_their_length_and_birth_mass():
     assert np.allclose(mass, sim.params.cell_density * rod_area(5.0, lengths, 0.6))
     depth = sim.world.contacts()[2]
     assert depth.max() < 2 * sim.params.width     # no cell passes through another
+    moment = np.array([b.moment for b in sim.world.bodies])
+    assert np.allclose(sim.world.rod_moment(lengths), moment)  # the flow's torque uses it
+
+
+def test_the_rod_moment_is_pymunks_for_either_outline_and_any_inertia():
+    pop = [{"role": "recipient", "count": 4, "region": [80, 80, 120, 120]}]
+    for rounding in (1.0, 0.6, 0.2):
+        sim = make_sim(("growth",), seed=1, populations=pop, width=300, height=300,
+                       parameters={"end_rounding": rounding, "rotational_inertia": 3.0})
+        sim.run(200)
+        lengths = sim.params.length + sim.cells.elongation
+        moment = np.array([b.moment for b in sim.world.bodies])
+        assert np.allclose(sim.world.rod_moment(lengths), moment, rtol=1e-12)
 
 
 def test_end_rounding_outside_its_range_is_refused():

@@ -105,12 +105,12 @@ class InvariantChecker:
         assert c["alive"] == sim.cells.n
 
     def _check_overlap_areas(self, where: str) -> None:
-        """The overlap areas (exact capsule geometry): the colony's share and the most
-        overlapped cell's share of its own area."""
+        """The overlap areas (exact geometry of the cells' outline): the colony's share
+        and the most overlapped cell's share of its own area."""
         sim, p = self.sim, self.sim.params
         ends = cell_axes(sim.world.positions(), sim.world.angles(),
                          p.length + sim.cells.elongation, p.width)
-        mean, worst_cell = overlap_shares(*ends, p.width)
+        mean, worst_cell = overlap_shares(*ends, p.width, p.end_rounding)
         self.worst_mean_overlap = max(self.worst_mean_overlap, mean)
         self.worst_cell_overlap = max(self.worst_cell_overlap, worst_cell)
         self.overlap_shares.append(mean)

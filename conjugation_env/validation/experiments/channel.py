@@ -165,7 +165,8 @@ class _Displacements:
 def _areas(sim: Simulator) -> np.ndarray:
     """Each living cell's area (lattice units squared), in row order."""
     p = sim.params
-    return np.asarray(rod_area(p.width, p.length + sim.cells.elongation), dtype=float)
+    return np.asarray(rod_area(p.width, p.length + sim.cells.elongation, p.end_rounding),
+                      dtype=float)
 
 
 def _area_growth(ids0: np.ndarray, area0: np.ndarray, sim: Simulator) -> float:

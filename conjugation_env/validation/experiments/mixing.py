@@ -161,7 +161,8 @@ def _start_area_fraction(sim: Any) -> float:
     """Area of the initial cells over the area of the (shared) placement region."""
     x0, y0, x1, y1 = sim.scene.populations[0].region
     lengths = sim.params.length + sim.cells.elongation
-    return float(rod_area(sim.params.width, lengths).sum() / ((x1 - x0) * (y1 - y0)))
+    area = rod_area(sim.params.width, lengths, sim.params.end_rounding)
+    return float(area.sum() / ((x1 - x0) * (y1 - y0)))
 
 
 def simulate(size: str, mixed: bool, seed: int, minutes: float, mix_at: float,
