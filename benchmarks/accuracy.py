@@ -27,6 +27,12 @@ physics (the ``plain`` scene: growth, division, conjugation, wash-out)
     colony relaxes for more or less physics time between growth events; its
     rows show how far the default is from the quasi-static limit.
 
+    ``collision_slop`` (the contact slop) and ``end_rounding`` (flat-ended cells,
+    rounded rectangles instead of capsules) are model knobs: their rows give the
+    cost and how far the statistics move from the default model's; how they
+    compare with the reference code's statistics is
+    ``benchmarks/reference_side_by_side.py``'s measure.
+
 traps (the ``traps`` scene: a flow, walls, three strains per trap)
     the same knobs in a scene where cells move fast, plus ``flow_grid`` (the
     grid of the Stokes solve); reference ``iterations=30, substeps=4,
@@ -102,6 +108,7 @@ PHYSICS = [
     ("pymunk_steps=0.1", "pymunk_steps", {"pymunk_steps": 0.1}),
     ("pymunk_steps=0.4", "pymunk_steps", {"pymunk_steps": 0.4}),
     ("collision_slop=0.02", "collision_slop", {"collision_slop": 0.02}),
+    ("end_rounding=0.6", "end_rounding", {"end_rounding": 0.6}),
 ]
 #: The traps scene (flow): reference and settings.
 TRAPS_REFERENCE = {"iterations": 30, "substeps": 4, "flow_grid": 1.25}
@@ -125,6 +132,7 @@ DENSE = [
     ("iterations=5 solver_mode=auto", "iterations+solver_mode",
      {"iterations": 5, "solver_mode": "auto"}),
     ("collision_slop=0.02", "collision_slop", {"collision_slop": 0.02}),
+    ("end_rounding=0.6", "end_rounding", {"end_rounding": 0.6}),
 ]
 DENSE_QUICK = DENSE[:3]
 #: The quick smoke test: a tiny grid.

@@ -88,6 +88,34 @@ def test_800_cells_filling_their_box_are_held_by_the_compression_guard():
     chk.run(400, every=5)
 
 
+@pytest.mark.parametrize("case", ["growing", "filling", "crowded division"])
+def test_flat_ended_cells_in_the_dense_cases(case):
+    """The dense cases above with flat-ended cells (``end_rounding`` 0.6, rounded
+    rectangles): the same invariants (no centre out of the box, overlap areas of the
+    outline itself within the checker's bounds, counts conserved).  Flat ends press
+    harder in a squeezed row: filling the box at the default guard (``max_compression``
+    2) overlaps 5.0 % of the cells' area on average, above the bound (capsules: 4.1 %),
+    so that case runs with the guard at 1.5 cell widths (3.8 %; 1.0: 2.5 %, but it slows
+    the reference pipe's colony to 85 % of the reference's speed).  Measured (seed 0):
+    growing 0.34 cell widths deepest, 1.9 % of the area overlapped on average; filling
+    0.78, 3.8 %; crowded division 0.57, 2.1 % (capsules: 0.59/2.2 %, 0.52/4.1 %,
+    0.37/1.2 %)."""
+    flat = {"end_rounding": 0.6}
+    if case == "growing":
+        sim, box = boxed_lattice(800, pad=150.0, growth_speed=10, parameters=flat)
+        InvariantChecker(sim, box).run(300, every=10)
+        assert sim.ledger.counts()["divided"] >= 60
+    elif case == "filling":
+        sim, box = boxed_lattice(800, pad=3.0, growth_speed=5,
+                                 parameters={**flat, "max_compression": 1.5})
+        InvariantChecker(sim, box).run(400, every=5)
+    else:
+        sim, box = boxed_lattice(400, pad=30.0, growth_speed=10, elongation="random",
+                                 parameters=flat)
+        InvariantChecker(sim, box).run(400, every=5)
+        assert sim.ledger.counts()["divided"] > 400
+
+
 def test_division_in_crowded_spots():
     """Limit: daughters placed end to end inside a crowd (random elongations, so
     cells divide at different times among packed neighbours, growth every 10
