@@ -34,6 +34,26 @@ def assert_saved_model_acts(algo: str, path: Path) -> None:
     env.close()
 
 
+@pytest.mark.parametrize("env_id, name", [
+    ("conjugation_env/Mixing-v0", "mixing_v0_ppo.zip"),
+    ("conjugation_env/Mixing-v0", "mixing_v0_ppo_retrained.zip"),
+    ("conjugation_env/Flow-v0", "flow_v0_ppo.zip"),
+    ("conjugation_env/Flow-v0", "flow_v0_ppo_retrained.zip"),
+])
+def test_the_committed_policies_act_on_their_env(env_id, name):
+    """Every committed Gymnasium policy the README evaluates loads behind ``ppo:PATH``
+    and gives an action of its env's space (default kwargs) on a held-out seed."""
+    from agents import SB3Policy, make_agent
+    from conjugation_env.envs import make
+
+    env = make(env_id)
+    agent = make_agent(f"ppo:{ROOT / 'training' / 'policies' / name}", env)
+    assert isinstance(agent, SB3Policy)
+    obs, info = env.reset(seed=10_000)
+    assert env.action_space.contains(agent.act(obs, info))
+    env.close()
+
+
 def test_train_save_load_evaluate(tmp_path):
     import torch
 
