@@ -168,43 +168,31 @@ class World:
 
         pymunk has no bulk shape API, so this is one loop over the resized
         cells, calling Chipmunk directly (``cpSegmentShapeSetEndpoints`` is
-        what ``Segment.unsafe_set_endpoints`` calls; ``cpShapeSetMass``
+        what ``Segment.unsafe_set_endpoints`` calls, ``cpPolyShapeSetVertsRaw``
+        what ``Poly.unsafe_set_vertices`` does for a rounded rectangle; ``cpShapeSetMass``
         recomputes the body's mass and moment from the new geometry, and the
         moment is then scaled by ``rotational_inertia``).
         """
-        if self._rounded():
-            self._set_rounded_lengths(rows, total_lengths)
-            return
-        half = 0.5 * np.asarray(total_lengths, dtype=float) - self.params.width
-        mass = self._density * rod_area(self.params.width, np.asarray(total_lengths, float))
-        shapes, set_ends, set_mass = self.shapes, _lib.cpSegmentShapeSetEndpoints, \
-            _lib.cpShapeSetMass
-        inertia, bodies = self._inertia, self.bodies
-        get_moment, set_moment = _lib.cpBodyGetMoment, _lib.cpBodySetMoment
-        for row, h, m in zip(np.asarray(rows).tolist(), half.tolist(), mass.tolist(),
-                             strict=True):
-            cp = shapes[row]._shape
-            set_ends(cp, (-h, 0.0), (h, 0.0))
-            set_mass(cp, m)
-            if inertia != 1.0:
-                cb = bodies[row]._body
-                set_moment(cb, inertia * get_moment(cb))
-
-    def _set_rounded_lengths(self, rows: np.ndarray, total_lengths: np.ndarray) -> None:
-        """:meth:`set_lengths` for rounded rectangles (``cpPolyShapeSetVertsRaw``, what
-        ``Poly.unsafe_set_vertices`` calls, with the inner rectangle's corners)."""
         lengths = np.asarray(total_lengths, dtype=float)
-        hx = 0.5 * lengths - self._corner
-        hy = self.params.width - self._corner
         mass = self._density * rod_area(self.params.width, lengths, self.params.end_rounding)
-        shapes, set_verts, set_mass = self.shapes, _lib.cpPolyShapeSetVertsRaw, \
-            _lib.cpShapeSetMass
+        if self._rounded():  # the inner rectangle (what ``Poly.unsafe_set_vertices`` calls)
+            set_verts, corners = _lib.cpPolyShapeSetVertsRaw, self._corners
+
+            def resize(cp: object, length: float) -> None:
+                set_verts(cp, 4, corners(length))
+        else:  # the axis segment
+            set_ends, w = _lib.cpSegmentShapeSetEndpoints, self.params.width
+
+            def resize(cp: object, length: float) -> None:
+                h = 0.5 * length - w
+                set_ends(cp, (-h, 0.0), (h, 0.0))
+        shapes, set_mass = self.shapes, _lib.cpShapeSetMass
         inertia, bodies = self._inertia, self.bodies
         get_moment, set_moment = _lib.cpBodyGetMoment, _lib.cpBodySetMoment
-        for row, h, m in zip(np.asarray(rows).tolist(), hx.tolist(), mass.tolist(),
-                             strict=True):
+        for row, length, m in zip(np.asarray(rows).tolist(), lengths.tolist(), mass.tolist(),
+                                  strict=True):
             cp = shapes[row]._shape
-            set_verts(cp, 4, [(-h, -hy), (h, -hy), (h, hy), (-h, hy)])
+            resize(cp, length)
             set_mass(cp, m)
             if inertia != 1.0:
                 cb = bodies[row]._body

@@ -270,38 +270,67 @@ def capsule_box_areas(p: np.ndarray, q: np.ndarray, w: float,
     inside the axis-aligned ``box = (x0, y0, x1, y1)``.  Exact; capsules wholly
     inside or outside the box cost no geometry."""
     p, q = (np.asarray(v, dtype=float).reshape(-1, 2) for v in (p, q))
-    x0, y0, x1, y1 = box
-    lo, hi = np.minimum(p, q) - w, np.maximum(p, q) + w
+    whole, cut = _against_box(np.minimum(p, q) - w, np.maximum(p, q) + w, box)
     out = np.zeros(len(p))
-    whole = (lo[:, 0] >= x0) & (hi[:, 0] <= x1) & (lo[:, 1] >= y0) & (hi[:, 1] <= y1)
     out[whole] = rod_area(w, np.linalg.norm(q[whole] - p[whole], axis=1) + 2.0 * w)
-    cut = ~whole & (hi[:, 0] > x0) & (lo[:, 0] < x1) & (hi[:, 1] > y0) & (lo[:, 1] < y1)
     if not cut.any():
         return out
     o = 0.5 * (p[cut] + q[cut])
     pc, qc = p[cut] - o, q[cut] - o
     m = len(pc)
-    bx0, by0, bx1, by1 = x0 - o[:, 0], y0 - o[:, 1], x1 - o[:, 0], y1 - o[:, 1]
-    shape = (m, 1, 1)
-
-    def inside_box(x: np.ndarray, y: np.ndarray, nx: np.ndarray, ny: np.ndarray
-                   ) -> np.ndarray:
-        x, y = x + EPS * nx, y + EPS * ny  # the capsule's pieces: _inside_capsule's tie rule
-        return ((x >= bx0.reshape(shape)) & (x <= bx1.reshape(shape))
-                & (y >= by0.reshape(shape)) & (y <= by1.reshape(shape)))
-
+    b = _local_box(box, o)
     ex, ey = np.broadcast_to([1.0, 0.0], (m, 2)), np.broadcast_to([0.0, 1.0], (m, 2))
-    box_cut = _Cutter(np.stack([ex, ex, ey, ey], axis=1), np.stack([bx0, bx1, by0, by1], axis=1),
-                      np.zeros((m, 0, 2)), inside_box)
+    box_cut = _Cutter(np.stack([ex, ex, ey, ey], axis=1),
+                      np.stack([b.x0, b.x1, b.y0, b.y1], axis=1), np.zeros((m, 0, 2)),
+                      b.inside)
     area = _capsule_boundary_inside(pc, qc, w, box_cut)
-    corners = np.stack([np.stack([bx0, by0], 1), np.stack([bx1, by0], 1),
-                        np.stack([bx1, by1], 1), np.stack([bx0, by1], 1)], axis=1)
-    edges = np.roll(corners, -1, axis=1) - corners
     cell = _capsule_cutter(pc, qc, w, np.ones(m, dtype=bool))
-    area += _segments_inside(corners, edges, _segment_cuts(corners, edges, cell, w),
+    area += _segments_inside(b.corners, b.edges, _segment_cuts(b.corners, b.edges, cell, w),
                              cell.inside)
     out[cut] = np.maximum(area, 0.0)
     return out
+
+
+def _against_box(lo: np.ndarray, hi: np.ndarray, box: tuple[float, float, float, float]
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """``(whole, cut)``: which bounding boxes ``lo``-``hi`` ((m, 2)) lie wholly inside
+    ``box = (x0, y0, x1, y1)`` and which cross its boundary (the rest lie outside)."""
+    x0, y0, x1, y1 = box
+    whole = (lo[:, 0] >= x0) & (hi[:, 0] <= x1) & (lo[:, 1] >= y0) & (hi[:, 1] <= y1)
+    cut = ~whole & (hi[:, 0] > x0) & (lo[:, 0] < x1) & (hi[:, 1] > y0) & (lo[:, 1] < y1)
+    return whole, cut
+
+
+class _Box(NamedTuple):
+    """The clipping box seen from each cell's local origin (row m): its sides
+    ``x0, y0, x1, y1`` ((m,) each), its corners (m, 4, 2) counter-clockwise from
+    ``(x0, y0)`` with the edges from each to the next (m, 4, 2), and the inside test
+    of a cell's pieces against it (the midpoint moved :data:`EPS` toward the piece's
+    own inside, the tie rule of :func:`_inside_capsule` and :func:`_inside_rounded`)."""
+
+    x0: np.ndarray
+    y0: np.ndarray
+    x1: np.ndarray
+    y1: np.ndarray
+    corners: np.ndarray
+    edges: np.ndarray
+    inside: Inside
+
+
+def _local_box(box: tuple[float, float, float, float], o: np.ndarray) -> _Box:
+    """``box = (x0, y0, x1, y1)`` relative to the origins ``o`` ((m, 2))."""
+    x0, y0, x1, y1 = box
+    bx0, by0, bx1, by1 = x0 - o[:, 0], y0 - o[:, 1], x1 - o[:, 0], y1 - o[:, 1]
+    shape = (len(o), 1, 1)
+
+    def inside(x: np.ndarray, y: np.ndarray, nx: np.ndarray, ny: np.ndarray) -> np.ndarray:
+        x, y = x + EPS * nx, y + EPS * ny
+        return ((x >= bx0.reshape(shape)) & (x <= bx1.reshape(shape))
+                & (y >= by0.reshape(shape)) & (y <= by1.reshape(shape)))
+
+    corners = np.stack([np.stack([bx0, by0], 1), np.stack([bx1, by0], 1),
+                        np.stack([bx1, by1], 1), np.stack([bx0, by1], 1)], axis=1)
+    return _Box(bx0, by0, bx1, by1, corners, np.roll(corners, -1, axis=1) - corners, inside)
 
 
 def segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray
@@ -588,41 +617,28 @@ def rounded_box_areas(p: np.ndarray, q: np.ndarray, w: float, r: float,
     the box cost no geometry."""
     _check_rounding(w, r)
     p, q = (np.asarray(v, dtype=float).reshape(-1, 2) for v in (p, q))
-    x0, y0, x1, y1 = box
     f = _rounded_frame(p, q, w, r)
     reach = f.a[:, None] * np.abs(f.u) + f.b * np.abs(f.n) + r  # the bounding boxes
-    lo, hi = f.c - reach, f.c + reach
+    whole, cut = _against_box(f.c - reach, f.c + reach, box)
     out = np.zeros(len(p))
-    whole = (lo[:, 0] >= x0) & (hi[:, 0] <= x1) & (lo[:, 1] >= y0) & (hi[:, 1] <= y1)
     out[whole] = rod_area(w, np.linalg.norm(q[whole] - p[whole], axis=1) + 2.0 * w, r / w)
-    cut = ~whole & (hi[:, 0] > x0) & (lo[:, 0] < x1) & (hi[:, 1] > y0) & (lo[:, 1] < y1)
     if not cut.any():
         return out
     o = f.c[cut]
     pc, qc = p[cut] - o, q[cut] - o
     m = len(pc)
-    bx0, by0, bx1, by1 = x0 - o[:, 0], y0 - o[:, 1], x1 - o[:, 0], y1 - o[:, 1]
-    shape = (m, 1, 1)
-
-    def inside_box(x: np.ndarray, y: np.ndarray, nx: np.ndarray, ny: np.ndarray
-                   ) -> np.ndarray:
-        x, y = x + EPS * nx, y + EPS * ny  # the cell's pieces: _inside_rounded's tie rule
-        return ((x >= bx0.reshape(shape)) & (x <= bx1.reshape(shape))
-                & (y >= by0.reshape(shape)) & (y <= by1.reshape(shape)))
-
+    b = _local_box(box, o)
     ex, ey = np.broadcast_to([1.0, 0.0], (m, 2)), np.broadcast_to([0.0, 1.0], (m, 2))
     # the box's edges x = x0, x = x1 (along y) and y = y0, y = y1 (along -x)
-    box_cut = _Outline(np.stack([ex, ex, ey, ey], axis=1), np.stack([bx0, bx1, by0, by1], axis=1),
-                       np.stack([by0, by0, -bx1, -bx1], axis=1),
-                       np.stack([by1, by1, -bx0, -bx0], axis=1),
-                       np.zeros((m, 0, 2)), np.zeros((m, 0, 2)), inside_box)
+    box_cut = _Outline(np.stack([ex, ex, ey, ey], axis=1),
+                       np.stack([b.x0, b.x1, b.y0, b.y1], axis=1),
+                       np.stack([b.y0, b.y0, -b.x1, -b.x1], axis=1),
+                       np.stack([b.y1, b.y1, -b.x0, -b.x0], axis=1),
+                       np.zeros((m, 0, 2)), np.zeros((m, 0, 2)), b.inside)
     area = _rounded_boundary_inside(pc, qc, w, r, box_cut)
-    corners = np.stack([np.stack([bx0, by0], 1), np.stack([bx1, by0], 1),
-                        np.stack([bx1, by1], 1), np.stack([bx0, by1], 1)], axis=1)
-    edges = np.roll(corners, -1, axis=1) - corners
     cell = _rounded_outline(pc, qc, w, r, np.ones(m, dtype=bool))
-    area += _segments_inside(corners, edges, _outline_segment_cuts(corners, edges, cell, r),
-                             cell.inside)
+    area += _segments_inside(b.corners, b.edges,
+                             _outline_segment_cuts(b.corners, b.edges, cell, r), cell.inside)
     out[cut] = np.maximum(area, 0.0)
     return out
 

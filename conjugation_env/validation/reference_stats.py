@@ -144,8 +144,7 @@ def overlap_shares(p: np.ndarray, q: np.ndarray, w: float, rounding: float = 1.0
         return 0.0, 0.0
     area = rod_area(w, np.linalg.norm(q - p, axis=1) + 2 * w, rounding)
     centre = 0.5 * (p + q)
-    # every outline point lies within ``bound`` of its axis segment
-    bound = w if rounding == 1.0 else rounded_reach(w, rounding * w)
+    bound = rounded_reach(w, rounding * w)  # outline to axis segment, at most (w: capsule)
     reach = float(np.max(np.linalg.norm(q - p, axis=1))) + 2 * bound  # nearer can overlap
     pairs = cKDTree(centre).query_pairs(reach, output_type="ndarray")
     if len(pairs) == 0:
@@ -196,7 +195,7 @@ def wall_reach(p: np.ndarray, q: np.ndarray, w: float, walls: list[tuple[Any, An
             np.asarray(b, float), p.shape)
         distance = (segment_distances(p, q, a, b) if rounding == 1.0
                     else rounded_wall_distances(p, q, w, r, a, b))
-        reach = np.maximum(reach, radius + (w if rounding == 1.0 else r) - distance)
+        reach = np.maximum(reach, radius + r - distance)
     return reach
 
 
