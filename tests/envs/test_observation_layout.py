@@ -77,5 +77,6 @@ def test_role_grid_is_the_occupancy_of_the_colony_by_role():
     lengths = sim.params.length + sim.cells.elongation.astype(np.float64)
     direct = occupancy_grid(sim.world.positions(), sim.world.angles(), lengths, sim.cells.role,
                             cell_width=sim.params.width,
-                            domain=(sim.scene.width, sim.scene.height), shape=(4, 4))
+                            domain=(sim.scene.width, sim.scene.height), shape=(4, 4),
+                            rounding=sim.params.end_rounding)
     np.testing.assert_array_equal(role_grid(sim, (4, 4)), direct)

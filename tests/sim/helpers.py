@@ -7,6 +7,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
+import pymunk
 
 from conjugation_env.sim import Simulator, scene_from_mapping
 from conjugation_env.sim.cells import ALIVE, DIVIDED, WASHED_OUT
@@ -45,6 +46,23 @@ def tube_walls(x0: float, x1: float, y: float, squeeze: float = 0.3, radius: flo
     off = W + radius - squeeze
     return [{"a": [x0, y - off], "b": [x1, y - off], "radius": radius},
             {"a": [x0, y + off], "b": [x1, y + off], "radius": radius}]
+
+
+def tip_to_tip(shape: pymunk.Shape) -> float:
+    """Tip-to-tip length of a cell's shape: a capsule (``Segment``) or a rounded
+    rectangle (``Poly`` of the inner rectangle plus its corner radius)."""
+    if isinstance(shape, pymunk.Segment):
+        return math.dist(shape.a, shape.b) + 2 * shape.radius
+    xs = [v.x for v in shape.get_vertices()]
+    return max(xs) - min(xs) + 2 * shape.radius
+
+
+def outline_moment(mass: float, shape: pymunk.Shape) -> float:
+    """pymunk's moment of inertia of ``shape`` with ``mass`` about its centre (for a
+    rounded rectangle, pymunk's: that of the inner rectangle, the radius ignored)."""
+    if isinstance(shape, pymunk.Segment):
+        return pymunk.moment_for_segment(mass, shape.a, shape.b, shape.radius)
+    return pymunk.moment_for_poly(mass, shape.get_vertices(), radius=shape.radius)
 
 
 def row_of(sim: Simulator, cid: int) -> int:

@@ -1,4 +1,5 @@
-"""Division: two birth-length daughters, end to end, without core overlap, inheriting state."""
+"""Division: two birth-length daughters, end to end, without core overlap (flat ends: at
+most their corners), inheriting state."""
 
 from __future__ import annotations
 
@@ -8,8 +9,10 @@ import numpy as np
 import pytest
 
 from conjugation_env.sim import DONOR, RECIPIENT, TRANSCONJUGANT
+from conjugation_env.sim.params import rod_area
+from conjugation_env.validation.capsules import rounded_pair_areas
 
-from .helpers import core_segment, make_sim, row_of, segment_distance
+from .helpers import core_segment, make_sim, row_of, segment_distance, tip_to_tip
 
 
 def _sim_with_full_cells(angles, *, effects=("division",), params=None, **kw):
@@ -23,8 +26,11 @@ def _sim_with_full_cells(angles, *, effects=("division",), params=None, **kw):
     return sim, ids
 
 
-@pytest.mark.parametrize("params", [{}, {"width": 4.0, "length": 22.0, "division_angle": 10.0},
-                                    {"width": 3.0, "length": 12.5, "division_angle": 30.0}])
+@pytest.mark.parametrize("params", [{}, {"end_rounding": 0.6},
+                                    {"width": 4.0, "length": 22.0, "division_angle": 10.0,
+                                     "end_rounding": 0.6},
+                                    {"width": 3.0, "length": 12.5, "division_angle": 30.0,
+                                     "end_rounding": 1.0}])
 def test_daughters_have_birth_length_and_no_core_overlap(params):
     angles = [0.0, 0.3, math.pi / 2, -2.0, 3.0, 1.234, 5.5, -0.7]
     sim, mothers = _sim_with_full_cells(angles, params=params, seed=11)
@@ -42,14 +48,19 @@ def test_daughters_have_birth_length_and_no_core_overlap(params):
             assert sim.cells.parent[r] == mother
             # the physics shape is a rod of total length == params.length
             shape = sim.world.shapes[r]
-            tip_to_tip = math.dist(shape.a, shape.b) + 2 * shape.radius
-            assert tip_to_tip == pytest.approx(p.length, abs=1e-9)
-            assert shape.radius == p.width
+            assert tip_to_tip(shape) == pytest.approx(p.length, abs=1e-9)
+            assert shape.radius == pytest.approx(p.width * p.end_rounding)
             # each daughter is turned by at most division_angle from the mother's axis
             turn = (sim.world.angles()[r] - angles[k] + math.pi) % (2 * math.pi) - math.pi
             assert abs(turn) <= math.radians(p.division_angle) + 1e-12
         (a0, a1), (b0, b1) = (core_segment(sim, r) for r in rows)
-        assert segment_distance(a0, a1, b0, b1) >= 2 * p.width - 1e-6
+        if p.end_rounding == 1.0:    # capsules: the round ends do not overlap at all
+            assert segment_distance(a0, a1, b0, b1) >= 2 * p.width - 1e-6
+        else:   # flat ends turned apart overlap at most at their corners (measured: under
+            # 0.03 % of a cell's area at 4 and 10 degrees)
+            w, radius = p.width, p.width * p.end_rounding
+            area = float(rounded_pair_areas(a0, a1, b0, b1, w, radius)[0])
+            assert area <= 0.005 * rod_area(w, p.length, p.end_rounding)
         # end to end along the mother's axis, centred on the mother's old centre: the
         # centres are half the mother's length apart (plus a small gap)
         ca, cb = (sim.world.positions()[r] for r in rows)

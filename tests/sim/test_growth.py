@@ -9,7 +9,7 @@ import pytest
 
 from conjugation_env.sim import RECIPIENT
 
-from .helpers import make_sim, row_of, tube_walls
+from .helpers import make_sim, outline_moment, row_of, tip_to_tip, tube_walls
 
 
 def _is_tick(sim) -> bool:
@@ -18,8 +18,7 @@ def _is_tick(sim) -> bool:
 
 
 def _rod_length(sim, row: int) -> float:
-    shape = sim.world.shapes[row]
-    return math.dist(shape.a, shape.b) + 2 * shape.radius
+    return tip_to_tip(sim.world.shapes[row])
 
 
 def _tube_sim(max_overlap: int, *, obstacles: bool = False, max_compression: float = 0.1):
@@ -145,8 +144,6 @@ def test_neighbour_pressure_counts_cells():
 
 
 def test_mass_follows_the_area_as_cells_grow_and_divide():
-    import pymunk
-
     from conjugation_env.sim.params import rod_area
 
     sim = make_sim(["growth", "division"], parameters={"growth_speed": 2, "max_overlap": 9})
@@ -157,9 +154,9 @@ def test_mass_follows_the_area_as_cells_grow_and_divide():
         for row in range(sim.cells.n):
             total = p.length + sim.cells.elongation[row]
             body, shape = sim.world.bodies[row], sim.world.shapes[row]
-            mass = p.cell_density * rod_area(p.width, total)
+            mass = p.cell_density * rod_area(p.width, total, p.end_rounding)
             assert body.mass == pytest.approx(mass, rel=1e-12)
-            moment = pymunk.moment_for_segment(mass, shape.a, shape.b, shape.radius)
+            moment = outline_moment(mass, shape)
             assert body.moment == pytest.approx(p.rotational_inertia * moment, rel=1e-9)
     assert sim.ledger.counts()["divided"] >= 1
     newborn = make_sim([])

@@ -128,13 +128,16 @@ def test_order_metrics_of_aligned_and_crossed_cells():
     assert a["overlap_max"] == 0 and a["cells_in_region"] == 6
 
 
-def test_density_counts_cells_in_the_monitored_region():
-    sim = make_sim([], width=400, height=400, monitor={"region": [0, 0, 200, 400]})
+@pytest.mark.parametrize("rounding", [1.0, 0.6])
+def test_density_counts_cells_in_the_monitored_region(rounding):
+    sim = make_sim([], width=400, height=400, monitor={"region": [0, 0, 200, 400]},
+                   parameters={"end_rounding": rounding})
     for k in range(4):
         sim.add_cell(50 + 100 * k, 200, 0.0, RECIPIENT)
     m = sample_metrics(sim)
     p = sim.params
-    area = 2 * p.width * (p.length - 2 * p.width) + math.pi * p.width ** 2
+    r = rounding * p.width   # the outline's area: 2 w L less the corners (4 - pi) r^2
+    area = 2 * p.width * p.length - (4 - math.pi) * r * r
     assert m["cells_in_region"] == 2
     assert m["density"] == pytest.approx(2 * area / (200 * 400))
 

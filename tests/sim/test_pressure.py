@@ -148,6 +148,24 @@ def test_the_default_guard_holds_a_squeezed_row_that_the_count_never_stops():
     assert int(free.cells.elongation.sum()) > 200
 
 
+def test_the_guard_holds_a_squeezed_row_of_flat_ended_cells_too():
+    """The same row with flat ends (``end_rounding`` 0.6) and the guard at 1.5 cell
+    widths, the setting the docs give flat ends in a closed space.  The guard still
+    holds the growth (measured: 32 units grown, 387 without it), but the jammed flat
+    faces do not settle as the round ends do: over 240 iterations the deepest contact
+    keeps moving between 0.3 and 0.75 cell widths (median 0.45 after iteration 120;
+    capsules settle at 0.16).  At the capsule's default guard of 2 it reaches 1.07; 30
+    solver iterations make it worse (1.44, and the guard no longer holds: 178 units); 4
+    substeps settle it at 0.35.  A limit of pymunk 7's polygon contacts in a jam, and
+    one reason flat ends are not the default (docs/model.md, section 7, item 2)."""
+    held = squeezed_row(0.9, max_compression=1.5, end_rounding=0.6)
+    assert _worst_overlap(held, 240) < 1.0
+    assert int(held.cells.elongation.sum()) < 60
+    free = squeezed_row(0.9, compression_guard=False, end_rounding=0.6)
+    assert _worst_overlap(free, 120) > 1.0
+    assert int(free.cells.elongation.sum()) > 200
+
+
 def test_the_direct_kernel_gives_the_same_sums_as_the_scipy_product(monkeypatch):
     """chain_pressure builds the CSR arrays itself and calls scipy's product kernel
     (cheaper in a small colony); the result is bit-identical to the public

@@ -1,8 +1,9 @@
 """Cells round at birth (``length == 2*width``): a disc that grows into a rod.
 
-pymunk's ``Segment`` with equal end points is a circle, so the world builds such
-a cell with a core of length 0.  These tests follow one through every stage
-that reads the cell's shape: placement, growth, division, contacts and the
+pymunk's ``Segment`` with equal end points is a circle, so with the capsule outline
+(``end_rounding`` 1, the default) the world builds such a cell with a core of length 0;
+with a flat-ended outline the same cell is a rounded square.  These tests follow one
+through every stage that reads the cell's shape: placement, growth, division, contacts and the
 pressure rule, conjugation, mixing, metrics, rendering and snapshots.
 """
 
@@ -18,13 +19,16 @@ from conjugation_env.sim.metrics import sample_metrics
 from conjugation_env.sim.params import rod_area
 from conjugation_env.sim.render import render_rgb
 
-from .helpers import assert_same_state, check_ledger, make_sim, row_of, scene_mapping
+from .helpers import (
+    assert_same_state,
+    check_ledger,
+    make_sim,
+    row_of,
+    scene_mapping,
+    tip_to_tip,
+)
 
-ROUND = {"width": 5.0, "length": 10.0}
-
-
-def _tip_to_tip(shape) -> float:
-    return math.dist(shape.a, shape.b) + 2 * shape.radius
+ROUND = {"width": 5.0, "length": 10.0, "end_rounding": 1.0}
 
 
 def test_a_round_cell_is_a_disc_of_the_birth_area():
@@ -32,10 +36,21 @@ def test_a_round_cell_is_a_disc_of_the_birth_area():
     cid = sim.add_cell(100, 100, 0.3, RECIPIENT)
     shape = sim.world.shapes[row_of(sim, cid)]
     assert tuple(shape.a) == tuple(shape.b) == (0.0, 0.0)
-    assert shape.radius == 5.0 and _tip_to_tip(shape) == 10.0
+    assert shape.radius == 5.0 and tip_to_tip(shape) == 10.0
     assert shape.body.mass == pytest.approx(sim.params.bac_mass)
     assert rod_area(5.0, 10.0) == pytest.approx(math.pi * 25.0)
     assert math.isfinite(shape.body.moment) and shape.body.moment > 0
+
+
+def test_a_flat_ended_cell_as_long_as_it_is_wide_is_a_rounded_square():
+    sim = make_sim(("growth",), parameters={"width": 5.0, "length": 10.0, "end_rounding": 0.6})
+    cid = sim.add_cell(100, 100, 0.3, RECIPIENT)
+    shape = sim.world.shapes[row_of(sim, cid)]
+    r = sim.params.end_rounding * 5.0
+    assert shape.radius == pytest.approx(r) and tip_to_tip(shape) == pytest.approx(10.0)
+    corners = (4 - math.pi) * r * r
+    assert rod_area(5.0, 10.0, sim.params.end_rounding) == pytest.approx(100 - corners)
+    assert shape.body.mass == pytest.approx(sim.params.bac_mass)
 
 
 def test_a_round_cell_grows_into_a_rod_and_divides_into_two_discs():
@@ -50,7 +65,7 @@ def test_a_round_cell_grows_into_a_rod_and_divides_into_two_discs():
             row = row_of(sim, mother)
             shape = sim.world.shapes[row]
             total = p.length + float(sim.cells.elongation[row])
-            assert _tip_to_tip(shape) == pytest.approx(total, abs=1e-9)
+            assert tip_to_tip(shape) == pytest.approx(total, abs=1e-9)
             assert shape.body.mass == pytest.approx(
                 p.bac_mass * rod_area(p.width, total) / rod_area(p.width, p.length))
             grown.append(total)
@@ -58,7 +73,7 @@ def test_a_round_cell_grows_into_a_rod_and_divides_into_two_discs():
     assert grown[-1] == 2 * p.length  # grew from a disc of 10 to a rod of 20
     assert sim.ledger.counts()["divided"] >= 1
     for shape in sim.world.shapes:  # birth-length daughters: discs again (or growing rods)
-        assert _tip_to_tip(shape) >= p.length
+        assert tip_to_tip(shape) >= p.length
     check_ledger(sim)
 
 
