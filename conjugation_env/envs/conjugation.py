@@ -198,6 +198,10 @@ class ConjugationEnv(EngineSettings, gym.Env):
     image_obs:
         The ``Dict`` observation's grid as a uint8 image in [0, 255] (not with
         ``flat_obs``).
+    grid_obs:
+        Observe the role grid (default); False: the scalars alone (time, counts,
+        Y, mixes left, flow, washed out), ``Dict(scalars=Box(8,))`` or, with
+        ``flat_obs``, ``Box(8,)`` (not with ``image_obs``).
     parameters:
         Model parameter overrides (see ``conjugation-env params``).
     cache_size:
@@ -222,7 +226,7 @@ class ConjugationEnv(EngineSettings, gym.Env):
                  mix_budget: int = MIX_BUDGET, mix_cost: float = 0.0,
                  max_flow: float = MAX_FLOW, flow_cost: float = 0.0,
                  grid_shape: int | tuple[int, int] = GRID_SHAPE, flat_obs: bool = False,
-                 image_obs: bool = False,
+                 image_obs: bool = False, grid_obs: bool = True,
                  parameters: Mapping[str, Any] | None = None, cache_size: int = CACHE_SIZE,
                  initial_states: int | None = None, timing_info: bool = False,
                  render_mode: str | None = None, render_width: int = RENDER_WIDTH) -> None:
@@ -251,6 +255,7 @@ class ConjugationEnv(EngineSettings, gym.Env):
         self.grid_shape = check_grid_shape(grid_shape)
         self.flat_obs = bool(flat_obs)
         self.image_obs = boolean("image_obs", image_obs)
+        self.grid_obs = boolean("grid_obs", grid_obs)
         self.timing_info = bool(timing_info)
         self._renderer = Renderer(render_mode, render_width, RENDER_FPS)
         self.render_mode, self.render_width = render_mode, self._renderer.render_width
@@ -258,7 +263,7 @@ class ConjugationEnv(EngineSettings, gym.Env):
         # --- spaces ---
         #: The named parts of an observation (:meth:`ObservationLayout.split`).
         self.observation_layout = ObservationLayout(self.grid_shape, flat=self.flat_obs,
-                                                    image=self.image_obs)
+                                                    image=self.image_obs, grid=self.grid_obs)
         self.action_space = _action_space(action_mode)
         self.observation_space = observation_space(self.observation_layout)
 
@@ -401,7 +406,8 @@ class ConjugationEnv(EngineSettings, gym.Env):
             sim, progress=self.engine.progress,
             mixes_left=self._mixes_left, mix_budget=self.mix_budget,
             flow=sim.flow_strength, max_flow=self.max_flow, cell_capacity=self.engine.capacity)
-        return self.observation_layout.join(role_grid(sim, self.grid_shape), scalars)
+        grid = role_grid(sim, self.grid_shape) if self.grid_obs else None
+        return self.observation_layout.join(grid, scalars)
 
     def _info(self) -> dict[str, Any]:
         sim = self.engine.sim

@@ -94,8 +94,10 @@ class ObservationLayout:
     ``grid_shape`` is ``(rows, columns)`` in bins; ``flat`` observations are one
     vector (the grid raveled in C-order, then the scalars), the others a dict
     ``{"grid": (C, H, W), "scalars": (S,)}``, whose grid is uint8 in [0,
-    :data:`IMAGE_MAX`] when ``image`` (the dict form only).  Every conjugation_env
-    env has one as ``observation_layout`` (:meth:`of` finds it through wrappers).
+    :data:`IMAGE_MAX`] when ``image`` (the dict form only).  Without ``grid`` the
+    observation is the scalars alone (``{"scalars": (S,)}``, or the ``(S,)`` vector
+    when ``flat``).  Every conjugation_env env has one as ``observation_layout``
+    (:meth:`of` finds it through wrappers).
     """
 
     grid_shape: tuple[int, int]
@@ -103,11 +105,15 @@ class ObservationLayout:
     scalars: tuple[str, ...] = SCALAR_NAMES
     flat: bool = False
     image: bool = False
+    grid: bool = True
 
     def __post_init__(self) -> None:
         if self.flat and self.image:
             raise ValueError("image_obs=True needs the Dict observation: flat_obs=True puts "
                              "the grid and the float scalars in one vector (choose one)")
+        if self.image and not self.grid:
+            raise ValueError("image_obs=True needs the grid: grid_obs=False observes the "
+                             "scalars alone (choose one)")
         clash = {"grid", "scalars"} & set(self.scalars)
         if clash or len(set(self.scalars)) != len(self.scalars):
             raise ValueError(f"scalars={self.scalars!r}: expected distinct names other than "
@@ -120,18 +126,21 @@ class ObservationLayout:
 
     @property
     def grid_size(self) -> int:
-        """Entries of the grid: channels x rows x columns."""
+        """Entries of the grid: channels x rows x columns (0 without ``grid``)."""
         rows, cols = self.grid_shape
-        return len(self.channels) * rows * cols
+        return len(self.channels) * rows * cols if self.grid else 0
 
     @property
     def size(self) -> int:
         """Entries of a flat observation: the grid's, then one per scalar."""
         return self.grid_size + len(self.scalars)
 
-    def join(self, grid: np.ndarray, scalars: np.ndarray) -> Any:
+    def join(self, grid: np.ndarray | None, scalars: np.ndarray) -> Any:
         """The observation of a ``(C, H, W)`` grid (float, in [0, 1]) and an ``(S,)``
-        scalar vector; the image variant's grid as uint8."""
+        scalar vector; the image variant's grid as uint8; without ``grid``, the scalars
+        alone (``grid`` is then ignored and may be None)."""
+        if not self.grid:
+            return scalars if self.flat else {"scalars": scalars}
         if self.image:
             grid = np.rint(grid * np.float32(IMAGE_MAX)).astype(np.uint8)
         if self.flat:
@@ -140,16 +149,18 @@ class ObservationLayout:
 
     def split(self, observation: Any) -> dict[str, Any]:
         """An observation (dict or flat) by name: ``"grid"`` ``(C, H, W)``, ``"scalars"``
-        ``(S,)``, and every scalar as a float under its own name."""
+        ``(S,)``, and every scalar as a float under its own name (``"grid"`` is None
+        without ``grid``)."""
         if isinstance(observation, Mapping):
-            grid = np.asarray(observation["grid"])
+            grid = np.asarray(observation["grid"]) if self.grid else None
             scalars = np.asarray(observation["scalars"])
         else:
             flat = np.asarray(observation)
             if flat.shape != (self.size,):
                 raise ValueError(f"observation of shape {flat.shape}: expected a flat "
                                  f"observation of shape ({self.size},) for {self}")
-            grid = flat[:self.grid_size].reshape(len(self.channels), *self.grid_shape)
+            grid = (flat[:self.grid_size].reshape(len(self.channels), *self.grid_shape)
+                    if self.grid else None)
             scalars = flat[self.grid_size:]
         parts: dict[str, Any] = {"grid": grid, "scalars": scalars}
         parts.update({name: float(v) for name, v in zip(self.scalars, scalars, strict=True)})

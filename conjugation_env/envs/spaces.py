@@ -22,9 +22,13 @@ __all__ = ["observation_space", "box_action", "discrete_action"]
 def observation_space(layout: ObservationLayout) -> spaces.Space:
     """The float32 [0, 1] space of ``layout``: one flat ``Box`` or
     ``Dict({"grid": Box(C, H, W), "scalars": Box(S)})``; with ``layout.image`` the
-    grid is ``Box(0, 255, (C, H, W), uint8)``."""
+    grid is ``Box(0, 255, (C, H, W), uint8)``; without ``layout.grid``
+    ``Dict({"scalars": Box(S)})`` (flat: ``Box(S)``)."""
     if layout.flat:
         return spaces.Box(0.0, 1.0, (layout.size,), dtype=np.float32)
+    if not layout.grid:
+        return spaces.Dict(
+            {"scalars": spaces.Box(0.0, 1.0, (len(layout.scalars),), dtype=np.float32)})
     shape = (len(layout.channels), *layout.grid_shape)
     if layout.image:
         grid = spaces.Box(0, IMAGE_MAX, shape, dtype=np.uint8)

@@ -81,3 +81,19 @@ def test_image_obs_is_the_float_grid_scaled_to_255_and_refused_with_flat_obs():
     image.close()
     with pytest.raises(ValueError, match="image_obs=True needs the Dict observation"):
         make_short(env_id, image_obs=True, flat_obs=True)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("flat_obs", [True, False], ids=["flat", "dict"])
+def test_sb3_check_env_passes_with_warnings_as_errors_without_the_grid(env_id, flat_obs):
+    """``grid_obs=False``: the scalars alone, ``Dict(scalars=Box(8,))`` or ``Box(8,)``."""
+    pytest.importorskip("stable_baselines3", reason="SB3's checker needs stable-baselines3")
+    from stable_baselines3.common.env_checker import check_env
+
+    env = make_short(env_id, grid_obs=False, flat_obs=flat_obs)
+    space = env.observation_space
+    assert (space.shape if flat_obs else space["scalars"].shape) == (8,)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env, warn=True)
+    env.close()

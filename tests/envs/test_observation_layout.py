@@ -29,6 +29,23 @@ def test_split_names_the_same_parts_of_dict_and_flat_observations():
     assert parts_d["mixes_left"] == 1.0 and parts_d["progress"] == 0.0
 
 
+def test_without_the_grid_the_observation_is_the_same_scalars_alone():
+    full = ConjugationEnv("mixing", **SHORT, grid_shape=6)
+    bare = ConjugationEnv("mixing", **SHORT, grid_shape=6, grid_obs=False)
+    flat = ConjugationEnv("mixing", **SHORT, grid_shape=6, grid_obs=False, flat_obs=True)
+    obs = [env.reset(seed=2)[0] for env in (full, bare, flat)]
+    for _ in range(3):
+        assert set(obs[1]) == {"scalars"} and obs[2].shape == (len(SCALAR_NAMES),)
+        np.testing.assert_array_equal(obs[0]["scalars"], obs[1]["scalars"])
+        np.testing.assert_array_equal(obs[0]["scalars"], obs[2])
+        parts = flat.observation_layout.split(obs[2])
+        assert parts["grid"] is None and parts["Y"] == float(obs[0]["scalars"][4])
+        obs = [env.step(1)[0] for env in (full, bare, flat)]
+    assert bare.observation_layout.size == len(SCALAR_NAMES)
+    with pytest.raises(ValueError, match="image_obs=True needs the grid: grid_obs=False"):
+        ConjugationEnv("mixing", **SHORT, grid_obs=False, image_obs=True)
+
+
 def test_layout_is_found_through_wrappers_and_matches_the_space():
     env = make_short("conjugation_env/Flow-v0", flat_obs=True)
     layout = ObservationLayout.of(env)
