@@ -218,6 +218,9 @@ def test_tuned_agent_runs_the_cached_choice_or_says_how_to_tune(tmp_path):
     # observation-only kwargs do not change the key: the same choice for flat_obs
     flat = _env("conjugation_env/Mixing-v0", flat_obs=True)
     assert make_agent("tuned-schedule", flat, cache_dirs=dirs).choice.protocol == "schedule:20"
+    bare = _env("conjugation_env/Mixing-v0", grid_obs=False)
+    assert make_agent("tuned-schedule", bare, cache_dirs=dirs).choice.protocol == "schedule:20"
+    bare.close()
     # a damaged file is refused, naming the file and the field
     path = cache_file(tmp_path, key)
     path.write_text(path.read_text().replace('"return": [\n    0.4', '"return": [\n    "x"', 1))
