@@ -74,13 +74,20 @@ seed always gives the same trajectory, and a second reset with the same seed
 costs only the restore (a few ms).  ``cache_hits`` / ``cache_misses`` count them.
 
 ## Episode end
-Truncation after ``n_decisions = ceil((end - start) / decision_minutes)``
-decisions: by ``TimeLimit`` (``gymnasium.make`` sets ``max_episode_steps`` to
-the default configuration's count) and by the env itself.  If kwargs change
-the count, pass the new ``n_decisions`` as ``max_episode_steps`` too, or use
-:func:`conjugation_env.envs.make`, which does (a shorter ``TimeLimit`` cuts the
-episode early; a longer one never fires).  Termination when no cell is left
-(all washed out).
+Termination after ``n_decisions = ceil((end - start) / decision_minutes)``
+decisions, or earlier when no cell is left (all washed out).  The end is the
+task's own (Y is read at ``end_minutes``, and the time is observed as
+``progress``), not a cut-off of a longer task, so it is ``terminated``: a
+learner must not bootstrap a value beyond it (Stable-Baselines3 adds the value
+of the last observation to the reward of a *truncated* episode; with the end
+marked truncated, PPO's value of the unmixed final state, +0.38 against -0.36
+for a mixed one, taught it never to mix).  ``gymnasium.make`` also wraps the
+env in ``TimeLimit`` with ``max_episode_steps`` the default configuration's
+count, which marks the same last step ``truncated`` as well (terminated takes
+precedence).  If kwargs change the count, pass the new ``n_decisions`` as
+``max_episode_steps`` too, or use :func:`conjugation_env.envs.make`, which does (a
+shorter ``TimeLimit`` cuts the episode early, truncated only; a longer one never
+fires).
 
 ## Info
 ``Y``; ``counts`` (living cells by role and total); ``washed_out`` (cells
@@ -321,8 +328,8 @@ class ConjugationEnv(EngineSettings, gym.Env):
         self.last_step_seconds = time.perf_counter() - t0
 
         reward, terms = self._reward(mixed, sim.iteration - iteration_before)
-        terminated = sim.cells.n == 0
-        truncated = not terminated and self.engine.over
+        terminated = sim.cells.n == 0 or self.engine.over  # the task's end (see the docs)
+        truncated = False
         info = self._info()
         washed = info["washed_out"]["total"]
         info.update(mixed=mixed, mix_refused=refused, washed_out_step=washed - washed_before,

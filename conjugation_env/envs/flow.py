@@ -31,8 +31,9 @@ The change in Y since the previous decision minus the flow-energy cost
 by role at wash-out, and total) and ``info["washed_out_step"]``.
 
 ## Episode end
-Truncated after 25 decisions (``TimeLimit`` and the env itself); terminated
-if every cell has been washed out.
+Terminated after 25 decisions, at 600 min (the task's end, see
+:class:`~conjugation_env.envs.conjugation.ConjugationEnv`; ``TimeLimit`` marks
+the same step truncated too), or earlier if every cell has been washed out.
 
 ## Arguments
 All of :class:`~conjugation_env.envs.conjugation.ConjugationEnv` except

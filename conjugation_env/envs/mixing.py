@@ -29,8 +29,9 @@ The change in Y since the previous decision, minus ``mix_cost`` (default 0)
 per mix performed: the return is Y(560 min) - Y(start) - costs.
 
 ## Episode end
-Truncated after 22 decisions (``TimeLimit`` and the env itself); never
-terminated (the chamber is closed).
+Terminated after 22 decisions, at 560 min, where Y is read (the task's end,
+see :class:`~conjugation_env.envs.conjugation.ConjugationEnv`); ``TimeLimit``
+marks the same step truncated too.
 
 ## Arguments
 All of :class:`~conjugation_env.envs.conjugation.ConjugationEnv` except

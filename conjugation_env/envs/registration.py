@@ -3,8 +3,9 @@
 Called by ``import conjugation_env`` when gymnasium is (or gets) imported; see
 :mod:`conjugation_env`.  It imports no env module (their defaults are in
 :mod:`.episodes`): gymnasium's import may come from inside one.
-``max_episode_steps`` is each env's decision count with its default kwargs, so
-that ``truncated`` comes from ``TimeLimit``.
+``max_episode_steps`` is each env's decision count with its default kwargs; the
+env itself terminates at its last decision (``TimeLimit`` then also marks it
+truncated).
 """
 
 from __future__ import annotations

@@ -56,7 +56,7 @@ def test_return_is_final_minus_initial_y_and_the_budget_holds():
         total += r
         log.append((info["mixed"], info["mix_refused"], info["mixes_left"]))
         assert obs["scalars"][SCALAR_NAMES.index("mixes_left")] == info["mixes_left"]
-    assert trunc and not term
+    assert term and not trunc   # the task's end: terminal, nothing to bootstrap
     assert obs["scalars"][SCALAR_NAMES.index("progress")] == 1.0
     assert log == [(True, False, 0), (False, True, 0), (False, False, 0), (False, True, 0)]
     assert env.sim.mixes == 1 and info["mixes_used"] == 1
@@ -215,3 +215,23 @@ def test_info_reports_what_the_brief_lists():
     assert info["step_minutes"] == pytest.approx(SHORT["decision_minutes"])
     assert info["sim_seconds"] > 0 and "physics" in info["stage_seconds"]
     assert env.unwrapped.last_step_seconds == info["sim_seconds"]
+
+
+@pytest.mark.parametrize("env_id", ["conjugation_env/Mixing-v0", "conjugation_env/Flow-v0"])
+def test_sb3_sees_the_episode_end_as_terminal_and_bootstraps_no_value(env_id):
+    """The last decision is the task's end (Y is read there), so SB3's vector env must
+    not report ``TimeLimit.truncated``: on a truncated episode SB3 adds the value of the
+    last observation to the last reward, a value the episode does not have (with it,
+    PPO learned never to mix)."""
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    venv = DummyVecEnv([lambda: make_short(env_id)])
+    venv.seed(0)
+    venv.reset()
+    action = np.zeros((1,) + venv.action_space.shape, dtype=venv.action_space.dtype)
+    dones = [False]
+    while not dones[0]:
+        _, _, dones, infos = venv.step(action)
+    assert infos[0]["TimeLimit.truncated"] is False and "terminal_observation" in infos[0]
+    venv.close()

@@ -46,7 +46,7 @@ def test_async_vector_env_of_two_steps():
         assert obs["grid"].shape == (2, 3, 36, 36) and obs["scalars"].shape == (2, 8)
         for _ in range(SHORT_STEPS):
             obs, rew, term, trunc, infos = envs.step(np.array([0, 1]))
-        assert rew.shape == (2,) and trunc.all() and not term.any()
+        assert rew.shape == (2,) and term.all()   # TimeLimit marks the same step truncated
         assert list(infos["mixes_used"]) == [0, 1]
     finally:
         envs.close()
