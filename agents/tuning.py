@@ -37,8 +37,8 @@ one JSON file per (env id, env kwargs, seeds, package version),
 choice is read from the scores, so families that share candidates share runs
 (``flow-schedule`` reuses ``constant``).  Env kwargs that only change the
 observation or the bookkeeping (:data:`OUTCOME_FREE_KWARGS`: ``flat_obs``,
-``grid_shape``, ``image_obs``, ``grid_obs``, rendering, timing, the reset cache's size) are
-left out of the key: an open-loop protocol never reads the observation.
+``grid_shape``, ``image_obs``, ``grid_obs``, rendering, timing, the reset cache's
+size) are left out of the key: an open-loop protocol never reads the observation.
 Lookups search ``cache_dirs`` (default :data:`CACHE_DIRS`: ``runs/tuned``
 under the working directory, then the committed ``docs/training/tuned``).  The
 files are plain JSON, checked field by field on reading (never pickled).
@@ -80,8 +80,7 @@ TRAIN_SEEDS = tuple(range(15))
 CACHE_DIRS = (Path("runs/tuned"), Path(__file__).resolve().parents[1] / "docs/training/tuned")
 #: Env kwargs that change no outcome of an open-loop protocol (left out of the cache key).
 OUTCOME_FREE_KWARGS = frozenset({"flat_obs", "grid_shape", "image_obs", "grid_obs",
-                                 "render_mode",
-                                 "render_width", "timing_info", "cache_size",
+                                 "render_mode", "render_width", "timing_info", "cache_size",
                                  "disable_env_checker", "max_episode_steps"})
 #: Grid sizes of the families (see the module docstring).
 CONSTANT_STEPS, SCHEDULE_LEVELS, SWITCH_FRACTIONS, EFFORT_STEPS = 9, 4, (0.25, 0.5, 0.75), 5

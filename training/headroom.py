@@ -56,10 +56,7 @@ HELD_OUT = 10_000
 def _seed_runs(seed: int, env_id: str, env_kwargs: Mapping[str, Any], times: Sequence[float],
                replicates: int) -> list[list[float]]:
     """Final Y of one seed: ``[minute][replicate]``."""
-    import gymnasium as gym  # noqa: F401  (the env ids need gymnasium)
-
-    import conjugation_env  # noqa: F401  (registers the ids)
-    from conjugation_env.envs import make
+    from conjugation_env.envs import make  # registers the ids
     from conjugation_env.sim import Simulator
 
     env = make(env_id, **dict(env_kwargs))

@@ -11,7 +11,7 @@ import pytest
 from conjugation_env.sim import ParameterError, Parameters
 from conjugation_env.sim.params import rod_area
 
-from .helpers import make_sim
+from .helpers import make_sim, tip_to_tip
 
 
 def test_a_rounded_rectangle_loses_its_corners_and_the_capsule_is_unchanged():
@@ -31,8 +31,7 @@ def test_rounded_cells_are_polygons_of_their_length_and_birth_mass():
     assert sim.cells.n > 12
     lengths = sim.params.length + sim.cells.elongation
     for shape, length in zip(sim.world.shapes, lengths, strict=True):
-        xs = [v.x for v in shape.get_vertices()]
-        assert max(xs) - min(xs) + 2 * shape.radius == pytest.approx(length)
+        assert tip_to_tip(shape) == pytest.approx(length)
     mass = np.array([b.mass for b in sim.world.bodies])
     assert np.allclose(mass, sim.params.cell_density * rod_area(5.0, lengths, 0.6))
     depth = sim.world.contacts()[2]
