@@ -78,9 +78,11 @@ if _supersuit_black_death is not None:
         """SuperSuit's black_death parallel wrapper, with the episode end it misses.
 
         SuperSuit <= 3.11 ends the wrapped episode only when every agent is
-        terminated *and* truncated; a time-limit end (truncated only) or agents
-        that all died in different steps never reach the vector env.  Here the
-        episode ends when the wrapped env has no agent left.
+        terminated *and* truncated; this env's end (every agent terminated, none
+        truncated) or agents that all died in different steps never reach the
+        vector env.  Here the episode ends when the wrapped env has no agent left.
+        The vector env then reports the end as done with no ``TimeLimit.truncated``
+        in the infos, so SB3 bootstraps nothing beyond it.
         """
 
         def step(self, actions):

@@ -120,8 +120,12 @@ of an agent's observation, either form: ``layout.split(obs)["own_plasmid"]``.
   and ``burden_charge`` for both modes.
 
 ## Episode end and dead strains
-Truncation (``truncated=True`` for every agent left) after ``n_decisions =
-ceil((end - start) / decision_minutes)`` decisions.  A strain whose cells are
+The episode ends after ``n_decisions = ceil((end - start) / decision_minutes)``
+decisions: every agent left is *terminated* there (``terminated=True``,
+``truncated=False``).  That is the task's end, not a cut-off: the return is
+complete there and the progress is observed, so a learner must not bootstrap
+a value beyond it (RLlib bootstraps truncated episodes; the Gymnasium envs end
+the same way).  ``truncated`` is never set.  A strain whose cells are
 all gone (washed out; a recipient strain converted to transconjugants is
 still alive) is *terminated*: its agent gets one last observation, reward and
 ``terminated=True`` in that step, and is removed from :attr:`agents` (PettingZoo's
@@ -133,9 +137,10 @@ SuperSuit's vector envs need a fixed agent set: wrap with ``black_death``
 (dead agents then get zero observations and rewards until the episode ends),
 which takes Box observations (``flat_obs=True``).  Use
 :func:`conjugation_env.strains_v0.black_death`: SuperSuit 3.11's
-``black_death_v3`` ANDs terminated with truncated, so a time-limit end never
-reaches the vector env (the episode never resets); the helper adds the missing
-end (fixed upstream in SuperSuit PR #265).
+``black_death_v3`` ends the episode only when every agent is terminated *and*
+truncated, so this env's end (terminated only) never reaches the vector env
+(the episode never resets); the helper adds the missing end (fixed upstream in
+SuperSuit PR #265).
 
 ## Parameter sharing (SuperSuit + Stable-Baselines3)
 One policy for every strain: the recipe is in :mod:`conjugation_env.strains_v0`,
@@ -377,8 +382,8 @@ class StrainsParallelEnv(EngineSettings, ParallelEnv):
         for agent in live:
             k = self._index[agent]
             rewards[agent] = self._reward(k, delta_y - charge, transfers, conversions, at_risk)
-            terminations[agent] = not bool(alive[k])
-            truncations[agent] = self.engine.over and not terminations[agent]
+            terminations[agent] = self.engine.over or not bool(alive[k])
+            truncations[agent] = False  # the last decision is the task's end (see the docs)
         observations = self._observations(live)
         infos = self._infos(live, transfers, conversions, at_risk, lost, charge)
         self.agents = [a for a in live if not (terminations[a] or truncations[a])]

@@ -242,11 +242,12 @@ def test_cooperative_return_is_the_rise_in_y_without_a_burden_price(contact_scen
     returns = dict.fromkeys(env.agents, 0.0)
     rng = np.random.default_rng(0)
     while env.agents:
-        _, rewards, _, truncations, infos = env.step(_actions(env, rng))
+        _, rewards, terminations, truncations, infos = env.step(_actions(env, rng))
         assert len(set(rewards.values())) == 1  # shared
         for a, r in rewards.items():
             returns[a] += r
-    assert all(truncations.values())
+    # the last decision is the task's end: terminated, never truncated
+    assert all(terminations.values()) and not any(truncations.values())
     y1 = infos["strain_0"]["Y"]
     assert y1 > y0
     for a in returns:
@@ -365,6 +366,8 @@ def test_black_death_vector_env_ends_and_resets_episodes(doomed_scene):
         else:  # the episode end reaches the vector env, which resets
             assert dones.all()
             assert "terminal_observation" in infos[0]
+            # no time-limit mark: SB3 bootstraps no value beyond the task's end
+            assert not any(i.get("TimeLimit.truncated", False) for i in infos)
             assert obs[3].any()  # the new episode's doomed strain, alive again
     vec.close()
 
