@@ -9,6 +9,8 @@ name                   policy
 ====================== ===================================================
 ``untouched``          the model itself: every strain at effort 1, growth 1
 ``constant-effort:E``  every strain at effort E (0 to ``max_effort``), growth 1
+``constant-effort:D,R`` donor strains at effort D, recipient strains at R,
+                       growth 1 (the two sides of the competitive game)
 ``tuned-effort``       the ``constant-effort:E`` with the best mean return on
                        training seeds (:mod:`agents.tuning`, :mod:`training.tune`)
 ``random``             uniform random actions per agent (seeded: ``seed=``)
@@ -68,19 +70,33 @@ class ConstantEffortPolicy(StrainPolicy):
     """Every strain at conjugation effort ``effort`` (0 to the env's ``max_effort``) and
     growth 1, all episode: ``constant-effort:1`` is the model itself.  The best
     constant effort on training seeds (``tuned-effort``) is the baseline a strain
-    policy must beat under the burden-charged cooperative reward."""
+    policy must beat under the burden-charged cooperative reward.
+
+    ``recipient_effort``: if given, the recipient strains (those that start
+    without the plasmid; their transconjugants are the carriers it drives) use it
+    and the donor strains ``effort`` (``constant-effort:D,R``): the constant
+    strategies of the competitive game's two sides.
+    """
 
     name = "constant-effort"
 
-    def __init__(self, par_env: Any, effort: float = 1.0) -> None:
+    def __init__(self, par_env: Any, effort: float = 1.0,
+                 recipient_effort: float | None = None) -> None:
         super().__init__(par_env)
         max_effort = float(par_env.max_effort)
-        self.effort = number("effort", effort, lo=0.0, hi=max_effort,
-                             unit="conjugation effort, from 0 to max_effort")
-        self._action = np.array([2.0 * self.effort / max_effort - 1.0, 1.0], dtype=np.float32)
+        unit = "conjugation effort, from 0 to max_effort"
+        self.effort = number("effort", effort, lo=0.0, hi=max_effort, unit=unit)
+        self.recipient_effort = (self.effort if recipient_effort is None else
+                                 number("recipient_effort", recipient_effort, lo=0.0,
+                                        hi=max_effort, unit=unit))
+        donor = [bool(d) for d in par_env.donor_strain]
+        self._actions = {
+            agent: np.array([2.0 * (self.effort if d else self.recipient_effort) / max_effort
+                             - 1.0, 1.0], dtype=np.float32)
+            for agent, d in zip(par_env.possible_agents, donor, strict=True)}
 
     def act(self, agent: str, observation: Any, info: Mapping[str, Any]) -> np.ndarray:
-        return self._action.copy()
+        return self._actions[agent].copy()
 
 
 class RandomStrainPolicy(StrainPolicy):
@@ -154,11 +170,14 @@ def make_strain_agent(name: str, par_env: Any, **kw: Any) -> StrainPolicy:
     algo, sep, path = name.partition(":")
     if sep and algo == "constant-effort":
         try:
-            effort = float(path)
+            efforts = [float(x) for x in path.split(",")]
         except ValueError:
-            raise ValueError(f"strain agent {name!r}: expected constant-effort:NUMBER (the "
-                             "conjugation effort)") from None
-        return ConstantEffortPolicy(par_env, effort, **kw)
+            efforts = []
+        if len(efforts) not in (1, 2):
+            raise ValueError(f"strain agent {name!r}: expected constant-effort:E (every "
+                             "strain's conjugation effort) or constant-effort:D,R (donor "
+                             "strains', recipient strains')")
+        return ConstantEffortPolicy(par_env, *efforts, **kw)
     if sep and path and algo.lower() == "rllib":
         return RLlibStrainPolicy(par_env, path, **kw)
     if sep and path and algo.lower() in ALGOS:

@@ -242,8 +242,17 @@ def test_constant_effort_strain_agent():
         make_strain_agent("untouched", par).act("strain_1", None, {}).tolist())
     with pytest.raises(ValueError, match=r"effort=3.0: expected a finite number in \[0, 2\]"):
         make_strain_agent("constant-effort:3", par)
-    with pytest.raises(ValueError, match="expected constant-effort:NUMBER"):
-        make_strain_agent("constant-effort:max", par)
+    for bad in ("constant-effort:max", "constant-effort:1,2,0", "constant-effort:1,"):
+        with pytest.raises(ValueError, match=r"expected constant-effort:E .* or "
+                                             r"constant-effort:D,R"):
+            make_strain_agent(bad, par)
+    # the two sides of the game: plain's strain 0 is the donor strain, strain 1 the recipient
+    sides = make_strain_agent("constant-effort:2,0", par)
+    assert sides.act("strain_0", None, {}).tolist() == [1.0, 1.0]    # donors at effort 2
+    assert sides.act("strain_1", None, {}).tolist() == [-1.0, 1.0]   # recipients at 0
+    with pytest.raises(ValueError, match=r"recipient_effort=2.5: expected a finite number "
+                                         r"in \[0, 2\]"):
+        make_strain_agent("constant-effort:1,2.5", par)
 
 
 @pytest.mark.parametrize("name", ["schedule:nan", "schedule:inf", "schedule:-5", "schedule:2e6"])

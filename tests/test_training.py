@@ -304,7 +304,8 @@ def test_one_episode_loop_gives_the_env_loops_records():
         assert row == {"policy": "random", "episode": row["episode"], "seed": seed,
                        "sim_seed": row["sim_seed"], "final_Y": float(info["Y"]),
                        "return": ret, "steps": steps, "mixes": int(info["mixes_used"]),
-                       "mix_minutes": ";".join(f"{m:g}" for m in mixed)}
+                       "mix_minutes": ";".join(f"{m:g}" for m in mixed),
+                       "return_donors": "", "return_recipients": ""}  # one agent: no groups
     assert [r["episode"] for r in rows] == [3, 4]
     env.close()
 
@@ -324,6 +325,10 @@ def test_one_episode_loop_gives_the_env_loops_records():
         steps += 1
     assert rows[0]["return"] == float(np.mean(list(returns.values())))
     assert (rows[0]["steps"], rows[0]["final_Y"], rows[0]["mixes"]) == (steps, par.sim.Y, 0)
+    # the two sides of the game: plain's strain 0 holds the donors, strain 1 the recipients
+    assert par.donor_strain.tolist() == [True, False]
+    assert rows[0]["return_donors"] == returns["strain_0"]
+    assert rows[0]["return_recipients"] == returns["strain_1"]
     par.close()
 
 
@@ -511,6 +516,14 @@ def test_evaluate_strains_against_the_tuned_constant_effort(tmp_path):
     assert res["policies"] == ["untouched", "tuned-effort", "constant-effort:2"]
     assert res["tuned"]["tuned-effort"]["protocol"].startswith("constant-effort:")
     assert res["tuned"]["tuned-effort"]["n_candidates"] == 5
+    # each side of the game has its own return: the summary's means are the episodes'
+    for row in res["summary"]:
+        eps = [e for e in res["episodes"] if e["policy"] == row["policy"]]
+        assert row["mean_return_donors"] == pytest.approx(
+            sum(e["return_donors"] for e in eps) / len(eps))
+        assert row["mean_return_recipients"] == pytest.approx(
+            sum(e["return_recipients"] for e in eps) / len(eps))
+    assert "donor strains' return" in (tmp_path / "summary.md").read_text()
 
 
 def test_readme_supersuit_snippet_is_a_short_run_with_a_progress_bar(monkeypatch):
@@ -603,3 +616,14 @@ main(["evaluate", "{ENV}", "--policies", "ppo:training/policies/mixing_v0_ppo.zi
     assert res.returncode == 0, res.stderr[-2000:]
     rows = json.loads((tmp_path / "ev" / "results.json").read_text())["episodes"]
     assert len(rows) == 4
+
+
+def test_policy_lists_keep_names_with_number_lists_whole():
+    """--policies splits at commas, but a name's own numbers stay with it: a flow
+    schedule or a two-sided constant effort is one policy, not several."""
+    from training.commands import split_names
+
+    assert split_names("untouched, flow-schedule:0,340,150,constant-effort:2,0 ,random,") == [
+        "untouched", "flow-schedule:0,340,150", "constant-effort:2,0", "random"]
+    assert split_names("ppo:runs/a.zip,constant:93.75") == ["ppo:runs/a.zip", "constant:93.75"]
+    assert split_names("3,untouched") == ["3", "untouched"]  # refused later, by name

@@ -71,10 +71,32 @@ def train(args: tuple[str, ...]) -> None:
         raise click.ClickException(str(e)) from None
 
 
+def split_names(text: str) -> list[str]:
+    """Comma-separated agent names; a number after a comma continues the name before it,
+    so that names with number lists stay whole (``flow-schedule:0,340,150``,
+    ``constant-effort:2,0``): ``"untouched,constant-effort:2,0"`` -> ``["untouched",
+    "constant-effort:2,0"]``."""
+    names: list[str] = []
+    for token in (t.strip() for t in text.split(",")):
+        if not token:
+            continue
+        try:
+            float(token)
+        except ValueError:
+            names.append(token)
+            continue
+        if names and ":" in names[-1]:
+            names[-1] += "," + token
+        else:
+            names.append(token)  # a bare number: the agent registry refuses it by name
+    return names
+
+
 @click.command()
 @click.argument("env_id")
 @click.option("--policies", default="untouched,schedule,heuristic,random", show_default=True,
-              help="Comma-separated agent names (ppo:PATH for a trained model; trusted files).")
+              help="Comma-separated agent names (ppo:PATH for a trained model; trusted files; "
+                   "a name's own number list stays whole: flow-schedule:0,340,150).")
 @click.option("--episodes", type=click.IntRange(min=1), default=15, show_default=True)
 @click.option("--seed-base", type=click.IntRange(min=0), default=10_000, show_default=True,
               help="First held-out env seed (training uses seeds < 10000).")
@@ -99,8 +121,7 @@ def evaluate(env_id: str, policies: str, episodes: int, seed_base: int, out: Pat
     from .evaluate import OUTPUT_FILES
     from .evaluate import evaluate as run_evaluation
 
-    names = [p.strip() for p in policies.split(",") if p.strip()]
-    refs = [p.strip() for p in references.split(",") if p.strip()]
+    names, refs = split_names(policies), split_names(references)
     kwargs = _env_kwargs(env_kwargs)
     try:
         with _needs_extras("evaluate"):

@@ -6,7 +6,9 @@ Input rows are :mod:`training.evaluate`'s episode records (``policy``, ``seed``,
 :func:`summarise`
     per policy: n, mean and sd of the final Y, t-based 95 % CI, gain over the
     reference (absolute and %), one-sided Welch t-test p and Mann-Whitney U p
-    for "greater than the reference"; mean and sd of the return.
+    for "greater than the reference"; mean and sd of the return, and where the
+    rows have them (strains_v0) the mean returns of the donor strains and of the
+    recipient strains, the two sides of the competitive game.
 :func:`pairwise`
     each policy against each reference, paired by env seed: every policy runs
     the same seeds, and the same seed gives the same trajectory until the
@@ -33,7 +35,11 @@ __all__ = ["summarise", "pairwise", "markdown_table", "pairwise_table", "REFEREN
 #: The policy every other is compared with: the model left alone.
 REFERENCE = "untouched"
 SUMMARY_COLUMNS = ("policy", "n", "mean_Y", "sd_Y", "ci95_low", "ci95_high", "gain_Y",
-                   "gain_pct", "welch_p", "mannwhitney_p", "mean_return", "sd_return")
+                   "gain_pct", "welch_p", "mannwhitney_p", "mean_return", "sd_return",
+                   "mean_return_donors", "mean_return_recipients")
+#: Episode columns of group returns (strains_v0) -> their summary means.
+_GROUP_MEANS = {"return_donors": "mean_return_donors",
+                "return_recipients": "mean_return_recipients"}
 PAIRWISE_COLUMNS = ("policy", "reference", "n", "mean_diff", "ci95_low", "ci95_high", "wins",
                     "ties", "losses", "paired_t_p", "wilcoxon_p")
 
@@ -45,7 +51,9 @@ def _finite(x: float | None) -> float | None:
 def summarise(rows: Sequence[dict[str, Any]], policies: Sequence[str],
               reference: str = REFERENCE) -> list[dict[str, Any]]:
     """One summary row per policy (columns :data:`SUMMARY_COLUMNS`); p-values
-    are None for the reference itself and where undefined (e.g. zero variance)."""
+    are None for the reference itself and where undefined (e.g. zero variance),
+    the group return means (strains_v0's donor and recipient strains) None where
+    the episodes have no such group."""
     from scipy import stats
 
     by = {p: np.array([r["final_Y"] for r in rows if r["policy"] == p]) for p in policies}
@@ -69,7 +77,19 @@ def summarise(rows: Sequence[dict[str, Any]], policies: Sequence[str],
                     "gain_pct": _finite(100.0 * gain / ref.mean()) if ref.mean() > 0 else None,
                     "welch_p": welch, "mannwhitney_p": mwu,
                     "mean_return": float(rets[p].mean()),
-                    "sd_return": float(rets[p].std(ddof=1)) if n > 1 else 0.0})
+                    "sd_return": float(rets[p].std(ddof=1)) if n > 1 else 0.0,
+                    **_group_means(rows, p)})
+    return out
+
+
+def _group_means(rows: Sequence[dict[str, Any]], policy: str) -> dict[str, float | None]:
+    """The mean of each group-return column over ``policy``'s episodes (None where
+    its episodes have no value there: a single-agent env, or no such group)."""
+    out = {}
+    for column, mean in _GROUP_MEANS.items():
+        vals = [r.get(column, "") for r in rows if r["policy"] == policy]
+        out[mean] = (float(np.mean([float(v) for v in vals]))
+                     if vals and all(v not in ("", None) for v in vals) else None)
     return out
 
 
@@ -123,17 +143,22 @@ def markdown_table(summary: Sequence[dict[str, Any]],
     names rows in place of the policy (e.g. ``tuned-schedule = schedule:220``,
     ``oracle (upper bound)``)."""
     labels = labels or {}
+    groups = any(s.get(m) is not None for s in summary for m in _GROUP_MEANS.values())
     head = ("| policy | n | final Y mean ± sd | 95 % CI | gain vs untouched | Welch p (>) "
-            "| Mann-Whitney p (>) | return mean ± sd |")
-    lines = [head, "|" + "---|" * 8]
+            "| Mann-Whitney p (>) | return mean ± sd |"
+            + (" donor strains' return | recipient strains' return |" if groups else ""))
+    lines = [head, "|" + "---|" * (10 if groups else 8)]
     for s in summary:
         gain = _fmt(s["gain_Y"]) + (f" ({s['gain_pct']:+.1f} %)" if s["gain_pct"] is not None
                                     else "")
         name = labels.get(s["policy"], s["policy"])
-        lines.append(f"| {name} | {s['n']} | {s['mean_Y']:.4f} ± {s['sd_Y']:.4f} "
-                     f"| [{s['ci95_low']:.4f}, {s['ci95_high']:.4f}] | {gain} "
-                     f"| {_fmt(s['welch_p'])} | {_fmt(s['mannwhitney_p'])} "
-                     f"| {s['mean_return']:.4f} ± {s['sd_return']:.4f} |")
+        line = (f"| {name} | {s['n']} | {s['mean_Y']:.4f} ± {s['sd_Y']:.4f} "
+                f"| [{s['ci95_low']:.4f}, {s['ci95_high']:.4f}] | {gain} "
+                f"| {_fmt(s['welch_p'])} | {_fmt(s['mannwhitney_p'])} "
+                f"| {s['mean_return']:.4f} ± {s['sd_return']:.4f} |")
+        if groups:
+            line += "".join(f" {_fmt(s.get(m))} |" for m in _GROUP_MEANS.values())
+        lines.append(line)
     return "\n".join(lines) + "\n"
 
 

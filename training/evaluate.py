@@ -88,12 +88,17 @@ from .comparison import (
 __all__ = ["evaluate", "default_references", "check_policy", "run_episodes", "run_episode",
            "episodes_for", "Episodes", "ORACLE",
            "GymEpisodes", "StrainEpisodes", "summarise", "pairwise", "EVAL_SEED_BASE",
-           "REFERENCE", "STRAINS_IDS", "SUMMARY_COLUMNS", "PAIRWISE_COLUMNS", "EPISODE_COLUMNS"]
+           "REFERENCE", "STRAINS_IDS", "SUMMARY_COLUMNS", "PAIRWISE_COLUMNS", "EPISODE_COLUMNS",
+           "GROUP_COLUMNS"]
 
 #: The first held-out env seed (training uses seeds below it, :mod:`training.train`).
 EVAL_SEED_BASE = 10_000
 EPISODE_COLUMNS = ("policy", "episode", "seed", "sim_seed", "final_Y", "return", "steps",
-                   "mixes", "mix_minutes")
+                   "mixes", "mix_minutes", "return_donors", "return_recipients")
+#: Episode columns of an env with agent groups (strains_v0's donor and recipient
+#: strains: the mean over the group's agents of each agent's summed rewards); empty
+#: ("") for a single-agent env.
+GROUP_COLUMNS = {"donors": "return_donors", "recipients": "return_recipients"}
 #: The ids under which ``evaluate`` takes the PettingZoo strains env.
 STRAINS_IDS = ("strains_v0", "conjugation_env/strains_v0")
 #: The policy name of the per-seed upper bound (``oracle`` or ``oracle:FAMILY``).
@@ -111,10 +116,13 @@ class Episodes(Protocol):
     (env and policy seeded) and returns the simulator seed it drew;
     ``step()`` acts once for every agent still in the episode and returns
     their rewards; ``done()``: the episode is over; ``outcome()``: the
-    episode's ``final_Y``, ``mixes`` and ``mix_minutes``.
+    episode's ``final_Y``, ``mixes`` and ``mix_minutes``.  ``groups``: group
+    name (a key of :data:`GROUP_COLUMNS`) -> its agents, for the per-group
+    returns (empty for a single-agent env).
     """
 
     agents: tuple[str, ...]
+    groups: Mapping[str, tuple[str, ...]]
 
     def reset(self, seed: int) -> int | None: ...
 
@@ -133,6 +141,7 @@ class GymEpisodes:
     ``mix_minutes`` the simulated minutes of the decisions that mixed."""
 
     agents = ("agent",)
+    groups: Mapping[str, tuple[str, ...]] = {}
 
     def __init__(self, env_id: str, policy: str, env_kwargs: Mapping[str, Any]) -> None:
         import conjugation_env  # noqa: F401  (registers the ids)
@@ -172,7 +181,8 @@ class GymEpisodes:
 class StrainEpisodes:
     """The PettingZoo ``strains_v0`` parallel env under an
     :func:`agents.strains.make_strain_agent` policy (one action per strain);
-    ``final_Y`` is the colony's Y at the end (no mixing actions)."""
+    ``final_Y`` is the colony's Y at the end (no mixing actions); ``groups``: the
+    donor strains and the recipient strains (a competitive game's two sides)."""
 
     def __init__(self, policy: str, env_kwargs: Mapping[str, Any]) -> None:
         from agents.strains import make_strain_agent
@@ -181,6 +191,9 @@ class StrainEpisodes:
         self.env = strains_v0.parallel_env(**env_kwargs)
         self.policy = make_strain_agent(policy, self.env)
         self.agents = tuple(self.env.possible_agents)
+        donor = dict(zip(self.agents, self.env.donor_strain.tolist(), strict=True))
+        self.groups = {"donors": tuple(a for a in self.agents if donor[a]),
+                       "recipients": tuple(a for a in self.agents if not donor[a])}
 
     def reset(self, seed: int) -> int | None:
         self._obs, self._infos = self.env.reset(seed=seed)
@@ -214,7 +227,9 @@ def episodes_for(env_id: str, policy: str, env_kwargs: Mapping[str, Any] | None 
 def run_episode(episodes: Episodes, seed: int) -> dict[str, Any]:
     """One episode from env seed ``seed``: the record's ``seed``, ``sim_seed``,
     ``return`` (the mean over the agents of each agent's summed rewards),
-    ``steps`` (decisions) and :meth:`Episodes.outcome`."""
+    ``steps`` (decisions), :meth:`Episodes.outcome` and the group returns of
+    :data:`GROUP_COLUMNS` (the same mean over a group's agents; "" where the env
+    has no such group)."""
     sim_seed = episodes.reset(seed)
     returns = dict.fromkeys(episodes.agents, 0.0)
     steps = 0
@@ -222,9 +237,12 @@ def run_episode(episodes: Episodes, seed: int) -> dict[str, Any]:
         for agent, reward in episodes.step().items():
             returns[agent] += float(reward)
         steps += 1
+    groups = getattr(episodes, "groups", {})
+    by_group = {column: (float(np.mean([returns[a] for a in groups[g]])) if groups.get(g)
+                         else "") for g, column in GROUP_COLUMNS.items()}
     return {"seed": seed, "sim_seed": sim_seed,
             "return": float(np.mean(list(returns.values()))), "steps": steps,
-            **episodes.outcome()}
+            **episodes.outcome(), **by_group}
 
 
 def run_episodes(env_id: str, policy: str, seeds: Sequence[int],
