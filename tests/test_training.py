@@ -627,3 +627,19 @@ def test_policy_lists_keep_names_with_number_lists_whole():
         "untouched", "flow-schedule:0,340,150", "constant-effort:2,0", "random"]
     assert split_names("ppo:runs/a.zip,constant:93.75") == ["ppo:runs/a.zip", "constant:93.75"]
     assert split_names("3,untouched") == ["3", "untouched"]  # refused later, by name
+
+
+def test_the_committed_scalars_mixing_policy_reproduces_its_documented_episode():
+    """training/policies/mixing_v0_ppo_scalars.zip is the exported seed-10 run of
+    docs/training/retrained/mixing_ppo_terminal_32k: on held-out seed 10000 it mixes
+    once, at 420 min, by the colony, and ends at the documented final Y."""
+    from training.evaluate import run_episodes
+
+    doc = ROOT / "docs/training/retrained/mixing_ppo_terminal_32k/episodes.csv"
+    with open(doc) as f:
+        documented = next(r for r in csv.DictReader(f)
+                          if "ppo_seed10" in r["policy"] and r["seed"] == "10000")
+    row = run_episodes(ENV, "ppo:training/policies/mixing_v0_ppo_scalars.zip", [10_000],
+                       {"grid_obs": False})[0]
+    assert (row["mixes"], row["mix_minutes"]) == (1, documented["mix_minutes"]) == (1, "420")
+    assert row["final_Y"] == float(documented["final_Y"])
