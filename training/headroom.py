@@ -27,6 +27,21 @@ minutes x replicates is a two-way layout with replication:
 
 Only for envs whose action is whether to mix (Mixing-v0, or Conjugation-v0 with
 ``action_mode`` ``"mix"``).  Training seeds only (below the held-out 10 000).
+
+**Any open-loop protocols** (``--protocols``, e.g. Flow-v0's constant flows)::
+
+    python -m training.headroom --env-id conjugation_env/Flow-v0 --seeds 30 \
+        --protocols constant:0,constant:37.5,constant:75,constant:112.5,constant:150
+
+branch at the episode's start instead: each seed's colony is grown to the start
+once, and every protocol (an agent name of :func:`agents.make_agent`) runs the
+whole episode ``--replicates`` times from that state, each replicate with its own
+independent random stream (seeded from seed, protocol index and replicate; none
+is the env's own).  The layout and the test are the same, with protocols in place
+of minutes: the seed x protocol interaction bounds what a policy choosing a
+protocol per colony, from what it sees at the start, could add over the best
+single one.  (A closed-loop policy may also change course within an episode; the
+test does not bound that part.)
 """
 
 from __future__ import annotations
@@ -46,7 +61,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-__all__ = ["replicate_final_y", "interaction_test", "main"]
+__all__ = ["replicate_final_y", "replicate_protocols", "interaction_test", "main"]
 
 ENV_ID = "conjugation_env/Mixing-v0"
 #: Held-out evaluation seeds start here (training seeds stay below).
@@ -95,29 +110,89 @@ def _seed_runs(seed: int, env_id: str, env_kwargs: Mapping[str, Any], times: Seq
     return out
 
 
-def replicate_final_y(seeds: Sequence[int], times: Sequence[float], replicates: int, *,
-                      env_id: str = ENV_ID, env_kwargs: Mapping[str, Any] | None = None,
-                      workers: int = 1) -> np.ndarray:
-    """Final Y, ``(seeds, times, replicates)``: each seed grown unmixed to each minute of
-    ``times`` (decision instants) and finished ``replicates`` times from that state with
-    one mix there (see the module docstring)."""
+def _protocol_runs(seed: int, env_id: str, env_kwargs: Mapping[str, Any],
+                   protocols: Sequence[str], replicates: int) -> list[list[float]]:
+    """Final Y of one seed: ``[protocol][replicate]``, every run from the episode's
+    start state with an independent random stream."""
+    from agents import make_agent
+    from conjugation_env.envs import make  # registers the ids
+    from conjugation_env.sim import Simulator
+
+    env = make(env_id, **dict(env_kwargs))
+    base = env.unwrapped
+    base.reset(seed=seed)
+    meta, arrays = base.engine.sim.to_state()
+    meta = copy.deepcopy(meta)
+    arrays = {name: np.array(v, copy=True) for name, v in arrays.items()}
+    out = []
+    for j, name in enumerate(protocols):
+        agent = make_agent(name, env)
+        ys = []
+        for r in range(replicates):
+            sim = Simulator.from_state(copy.deepcopy(meta),
+                                       {k: v.copy() for k, v in arrays.items()})
+            sim.rng = np.random.default_rng([seed, j, r, 1])
+            base.engine.sim, base.engine.decision = sim, 0
+            base._mixes_left = base.mix_budget
+            base._last_y = sim.Y
+            agent.reset(seed=seed)
+            obs, info = base._observation(), base._info()
+            for _ in range(base.n_decisions):
+                obs, _, terminated, _, info = base.step(agent.act(obs, info))
+                if terminated:
+                    break
+            ys.append(float(sim.Y))
+        out.append(ys)
+    env.close()
+    return out
+
+
+def _check_layout(seeds: Sequence[int], choices: Sequence[Any], what: str, noun: str,
+                  replicates: int, workers: int) -> list[int]:
     seeds = [int(s) for s in seeds]
     if not seeds or min(seeds) < 0 or max(seeds) >= HELD_OUT:
         raise ValueError(f"seeds={seeds!r}: expected training seeds in [0, {HELD_OUT})")
-    if len(times) < 2:
-        raise ValueError(f"times={list(times)!r}: expected at least 2 mixing minutes")
+    if len(choices) < 2:
+        raise ValueError(f"{what}={list(choices)!r}: expected at least 2 {noun}")
     if replicates < 2:
         raise ValueError(f"replicates={replicates}: expected >= 2 (the noise needs two)")
     if workers < 1:
         raise ValueError(f"workers={workers}: expected >= 1")
-    run = partial(_seed_runs, env_id=env_id, env_kwargs=dict(env_kwargs or {}),
-                  times=[float(t) for t in times], replicates=int(replicates))
+    return seeds
+
+
+def _map(run: Any, seeds: list[int], workers: int) -> np.ndarray:
     if workers == 1:
         rows = [run(s) for s in seeds]
     else:
         with ProcessPoolExecutor(workers) as pool:
             rows = list(pool.map(run, seeds))
     return np.array(rows, dtype=float)
+
+
+def replicate_protocols(seeds: Sequence[int], protocols: Sequence[str], replicates: int, *,
+                        env_id: str, env_kwargs: Mapping[str, Any] | None = None,
+                        workers: int = 1) -> np.ndarray:
+    """Final Y, ``(seeds, protocols, replicates)``: each seed's episode run under each
+    open-loop protocol (agent names) ``replicates`` times from its start state, each
+    run with an independent random stream (see the module docstring)."""
+    seeds = _check_layout(seeds, protocols, "protocols", "agent names", replicates,
+                          workers)
+    run = partial(_protocol_runs, env_id=env_id, env_kwargs=dict(env_kwargs or {}),
+                  protocols=[str(p) for p in protocols], replicates=int(replicates))
+    return _map(run, seeds, workers)
+
+
+def replicate_final_y(seeds: Sequence[int], times: Sequence[float], replicates: int, *,
+                      env_id: str = ENV_ID, env_kwargs: Mapping[str, Any] | None = None,
+                      workers: int = 1) -> np.ndarray:
+    """Final Y, ``(seeds, times, replicates)``: each seed grown unmixed to each minute of
+    ``times`` (decision instants) and finished ``replicates`` times from that state with
+    one mix there (see the module docstring)."""
+    seeds = _check_layout(seeds, times, "times", "mixing minutes", replicates, workers)
+    run = partial(_seed_runs, env_id=env_id, env_kwargs=dict(env_kwargs or {}),
+                  times=[float(t) for t in times], replicates=int(replicates))
+    return _map(run, seeds, workers)
 
 
 def interaction_test(y: np.ndarray, *, level: float = 0.95) -> dict[str, Any]:
@@ -170,28 +245,42 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seeds", type=int, default=30, help="training seeds 0..N-1 (default 30)")
     ap.add_argument("--times", default="220,320,420",
                     help="mixing minutes, decision instants (default 220,320,420)")
+    ap.add_argument("--protocols", default=None,
+                    help="open-loop agent names instead of mixing minutes, run from the "
+                         "start (e.g. constant:0,constant:75,constant:150)")
     ap.add_argument("--replicates", type=int, default=3, help="episodes per state (default 3)")
     ap.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     ap.add_argument("--out", type=Path, default=None, help="write the result as JSON")
     a = ap.parse_args(argv)
     try:
-        times = [float(x) for x in a.times.split(",")]
-        y = replicate_final_y(range(a.seeds), times, a.replicates, env_id=a.env_id,
-                              workers=a.workers)
+        if a.protocols is not None:
+            from .commands import split_names
+
+            choices: list[Any] = split_names(a.protocols)
+            what = "protocol"
+            y = replicate_protocols(range(a.seeds), choices, a.replicates, env_id=a.env_id,
+                                    workers=a.workers)
+        else:
+            choices, what = [float(x) for x in a.times.split(",")], "minute"
+            y = replicate_final_y(range(a.seeds), choices, a.replicates, env_id=a.env_id,
+                                  workers=a.workers)
     except ValueError as e:
         ap.error(str(e))
     res = interaction_test(y)
-    print(f"{a.env_id}: {res['seeds']} training seeds x minutes {a.times} x "
+    label = ", ".join(f"{c:g}" if isinstance(c, float) else c for c in choices)
+    print(f"{a.env_id}: {res['seeds']} training seeds x {what}s {label} x "
           f"{res['replicates']} replicates")
-    print("mean final Y by minute: " + ", ".join(
-        f"{m:g}: {v:.4f}" for m, v in zip(times, res["minute_means"], strict=True)))
-    print(f"replicate noise sd {res['noise_sd']:.4f}; seed x minute interaction sd "
+    print(f"mean final Y by {what}: " + ", ".join(
+        f"{c:g}: {v:.4f}" if isinstance(c, float) else f"{c}: {v:.4f}"
+        for c, v in zip(choices, res["minute_means"], strict=True)))
+    print(f"replicate noise sd {res['noise_sd']:.4f}; seed x {what} interaction sd "
           f"{res['interaction_sd']:.4f} (F {res['F']:.2f}, p {res['p']:.2f}; one-sided 95 % "
           f"upper bound {res['interaction_sd_upper']:.4f})")
-    print(f"gain of the best minute per seed over the best single minute: "
+    print(f"gain of the best {what} per seed over the best single {what}: "
           f"{res['per_seed_gain']:+.4f} (upper bound {res['per_seed_gain_upper']:+.4f})")
     if a.out is not None:
-        _write(a.out, {"env_id": a.env_id, "times": times, "final_Y": y.tolist(), **res})
+        key = "protocols" if a.protocols is not None else "times"
+        _write(a.out, {"env_id": a.env_id, key: choices, "final_Y": y.tolist(), **res})
 
 
 if __name__ == "__main__":
