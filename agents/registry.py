@@ -13,7 +13,7 @@ from .baselines import (
     UntouchedPolicy,
 )
 from .sb3 import ALGOS, SB3Policy
-from .tuning import TUNED_AGENTS, tuned_agent
+from .tuning import STRAIN_FAMILIES, TUNED_AGENTS, tuned_agent
 
 __all__ = ["make_agent", "BASELINES"]
 
@@ -47,7 +47,7 @@ def make_agent(name: str, env: Any, **kw: Any):
     (e.g. ``seed=`` for random, ``mix_threshold=``)."""
     if name in BASELINES:
         return BASELINES[name](env, **kw)
-    if name in TUNED_AGENTS and name != "tuned-effort":
+    if name in TUNED_AGENTS and TUNED_AGENTS[name] not in STRAIN_FAMILIES:
         return tuned_agent(name, env, **kw)
     algo, sep, path = name.partition(":")
     if sep and algo == "flow-schedule":

@@ -11,6 +11,10 @@ name                   policy
 ``constant-effort:E``  every strain at effort E (0 to ``max_effort``), growth 1
 ``constant-effort:D,R`` donor strains at effort D, recipient strains at R,
                        growth 1 (the two sides of the competitive game)
+``constant-action:E,G`` every strain at effort E and growth modulation G
+                       (0 to 1)
+``tuned-action``       the ``constant-action:E,G`` with the best mean return on
+                       training seeds
 ``tuned-effort``       the ``constant-effort:E`` with the best mean return on
                        training seeds (:mod:`agents.tuning`, :mod:`training.tune`)
 ``random``             uniform random actions per agent (seeded: ``seed=``)
@@ -81,7 +85,7 @@ class ConstantEffortPolicy(StrainPolicy):
     name = "constant-effort"
 
     def __init__(self, par_env: Any, effort: float = 1.0,
-                 recipient_effort: float | None = None) -> None:
+                 recipient_effort: float | None = None, growth: float = 1.0) -> None:
         super().__init__(par_env)
         max_effort = float(par_env.max_effort)
         unit = "conjugation effort, from 0 to max_effort"
@@ -89,10 +93,12 @@ class ConstantEffortPolicy(StrainPolicy):
         self.recipient_effort = (self.effort if recipient_effort is None else
                                  number("recipient_effort", recipient_effort, lo=0.0,
                                         hi=max_effort, unit=unit))
+        self.growth = number("growth", growth, lo=0.0, hi=1.0,
+                             unit="growth modulation, the chance an unpressured cell grows")
         donor = [bool(d) for d in par_env.donor_strain]
         self._actions = {
             agent: np.array([2.0 * (self.effort if d else self.recipient_effort) / max_effort
-                             - 1.0, 1.0], dtype=np.float32)
+                             - 1.0, 2.0 * self.growth - 1.0], dtype=np.float32)
             for agent, d in zip(par_env.possible_agents, donor, strict=True)}
 
     def act(self, agent: str, observation: Any, info: Mapping[str, Any]) -> np.ndarray:
@@ -165,7 +171,7 @@ def make_strain_agent(name: str, par_env: Any, **kw: Any) -> StrainPolicy:
 
     if name in STRAIN_BASELINES:
         return STRAIN_BASELINES[name](par_env, **kw)
-    if name == "tuned-effort":
+    if name in ("tuned-effort", "tuned-action"):
         return tuned_agent(name, par_env, **kw)
     algo, sep, path = name.partition(":")
     if sep and algo == "constant-effort":
@@ -178,11 +184,21 @@ def make_strain_agent(name: str, par_env: Any, **kw: Any) -> StrainPolicy:
                              "strain's conjugation effort) or constant-effort:D,R (donor "
                              "strains', recipient strains')")
         return ConstantEffortPolicy(par_env, *efforts, **kw)
+    if sep and algo == "constant-action":
+        try:
+            effort, growth = (float(x) for x in path.split(","))
+        except ValueError:
+            raise ValueError(f"strain agent {name!r}: expected constant-action:E,G (every "
+                             "strain's conjugation effort E and growth modulation G)") from None
+        policy = ConstantEffortPolicy(par_env, effort, growth=growth, **kw)
+        policy.name = "constant-action"
+        return policy
     if sep and path and algo.lower() == "rllib":
         return RLlibStrainPolicy(par_env, path, **kw)
     if sep and path and algo.lower() in ALGOS:
         return SharedSB3StrainPolicy(par_env, path, algo=algo.lower(), **kw)
     raise ValueError(f"unknown strain agent {name!r}: expected one of "
-                     f"{', '.join(STRAIN_BASELINES)}, constant-effort:E, tuned-effort, "
+                     f"{', '.join(STRAIN_BASELINES)}, constant-effort:E, constant-effort:D,R, "
+                     "constant-action:E,G, tuned-effort, tuned-action, "
                      "ALGO:PATH with ALGO in "
                      f"{', '.join(ALGOS)}, or rllib:PATH")

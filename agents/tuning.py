@@ -25,6 +25,10 @@ family              tuned agent     candidates
 ``effort``          tuned-effort    ``constant-effort:E`` (strains_v0: every strain at
                                     effort E, growth 1) for E on 5 even steps
                                     0..max_effort
+``action``          tuned-action    the ``effort`` candidates, and ``constant-action:E,G``
+                                    (every strain at effort E, growth modulation G) for
+                                    the same E and G in 0.25, 0.5, 0.75 (strains_v0: 20):
+                                    the growth modulation is the agents' other lever
 =================== =============== ====================================================
 
 The **oracle** of a family (:mod:`training.evaluate`) is, per held-out seed, the
@@ -60,9 +64,9 @@ import numpy as np
 
 from conjugation_env.sim.io import atomic_write_text
 
-__all__ = ["FAMILIES", "TUNED_AGENTS", "TRAIN_SEEDS", "CACHE_DIRS", "OUTCOME_FREE_KWARGS",
-           "Choice", "candidates", "default_family", "cache_key", "cache_file",
-           "load_scores", "save_scores", "best_of", "cached_choice", "tuned_agent"]
+__all__ = ["FAMILIES", "TUNED_AGENTS", "STRAIN_FAMILIES", "TRAIN_SEEDS", "CACHE_DIRS",
+           "OUTCOME_FREE_KWARGS", "Choice", "candidates", "default_family", "cache_key",
+           "cache_file", "load_scores", "save_scores", "best_of", "cached_choice", "tuned_agent"]
 
 #: Family -> what its candidates are (one line).
 FAMILIES = {
@@ -70,10 +74,14 @@ FAMILIES = {
     "constant": "one constant flow, 0..max_flow (a flow-controlling env)",
     "flow-schedule": "constant flows and two-piece flow schedules (a flow-controlling env)",
     "effort": "every strain at one constant effort, growth 1 (strains_v0)",
+    "action": "every strain at one constant effort and growth modulation (strains_v0)",
 }
 #: Tuned agent name -> its family.
 TUNED_AGENTS = {"tuned-schedule": "schedule", "tuned-constant": "constant",
-                "tuned-flow-schedule": "flow-schedule", "tuned-effort": "effort"}
+                "tuned-flow-schedule": "flow-schedule", "tuned-effort": "effort",
+                "tuned-action": "action"}
+#: The families of strains_v0 (their policies are strain agents).
+STRAIN_FAMILIES = frozenset({"effort", "action"})
 #: The default training seeds of the tuning (disjoint from the held-out seeds >= 10 000).
 TRAIN_SEEDS = tuple(range(15))
 #: Where cached scores are looked up, in order (the first is where training.tune writes).
@@ -84,6 +92,8 @@ OUTCOME_FREE_KWARGS = frozenset({"flat_obs", "grid_shape", "image_obs", "grid_ob
                                  "disable_env_checker", "max_episode_steps"})
 #: Grid sizes of the families (see the module docstring).
 CONSTANT_STEPS, SCHEDULE_LEVELS, SWITCH_FRACTIONS, EFFORT_STEPS = 9, 4, (0.25, 0.5, 0.75), 5
+#: Growth modulations of the ``action`` family besides the model's 1.
+GROWTH_LEVELS = (0.25, 0.5, 0.75)
 FORMAT, FORMAT_VERSION = "conjugation_env.tuning", 1
 
 
@@ -129,11 +139,15 @@ def candidates(env: Any, family: str) -> list[str]:
     if family not in FAMILIES:
         raise ValueError(f"family={family!r}: expected one of {', '.join(FAMILIES)}")
     base = getattr(env, "unwrapped", env)
-    if family == "effort":
+    if family in STRAIN_FAMILIES:
         if not hasattr(base, "max_effort"):
-            raise ValueError("family='effort' needs the strains_v0 env (one agent per strain)")
+            raise ValueError(f"family={family!r} needs the strains_v0 env (one agent per "
+                             "strain)")
         efforts = np.linspace(0.0, float(base.max_effort), EFFORT_STEPS)
-        return [f"constant-effort:{_g(e)}" for e in efforts]
+        out = [f"constant-effort:{_g(e)}" for e in efforts]
+        if family == "action":
+            out += [f"constant-action:{_g(e)},{_g(g)}" for g in GROWTH_LEVELS for e in efforts]
+        return out
     mode = getattr(base, "action_mode", None)
     if family == "schedule":
         if mode != "mix":
@@ -308,7 +322,7 @@ def tuned_agent(name: str, env: Any, *, env_id: str | None = None,
             f"{seeds[0]}..{seeds[-1]}: run python -m training.tune {env_id} --family {family} "
             f"--seeds {len(seeds)} --env-kwargs '{kwargs}' (conjugation-env evaluate tunes "
             "on the fly)")
-    if family == "effort":
+    if family in STRAIN_FAMILIES:
         from .strains import make_strain_agent
 
         policy = make_strain_agent(choice.protocol, env, **kw)

@@ -250,6 +250,13 @@ def test_constant_effort_strain_agent():
     sides = make_strain_agent("constant-effort:2,0", par)
     assert sides.act("strain_0", None, {}).tolist() == [1.0, 1.0]    # donors at effort 2
     assert sides.act("strain_1", None, {}).tolist() == [-1.0, 1.0]   # recipients at 0
+    slow = make_strain_agent("constant-action:0.5,0.25", par)   # effort 0.5, growth 0.25
+    assert slow.act("strain_0", None, {}).tolist() == slow.act("strain_1", None, {}).tolist() == [
+        -0.5, -0.5]
+    with pytest.raises(ValueError, match=r"growth=1.5: expected a finite number in \[0, 1\]"):
+        make_strain_agent("constant-action:1,1.5", par)
+    with pytest.raises(ValueError, match="expected constant-action:E,G"):
+        make_strain_agent("constant-action:1", par)
     with pytest.raises(ValueError, match=r"recipient_effort=2.5: expected a finite number "
                                          r"in \[0, 2\]"):
         make_strain_agent("constant-effort:1,2.5", par)

@@ -513,9 +513,13 @@ def test_evaluate_strains_against_the_tuned_constant_effort(tmp_path):
     res = evaluate("strains_v0", ["constant-effort:2"], episodes=2, out=tmp_path, env_kwargs=kw,
                    references=["default"], tune_seeds=range(2), tuned_cache=tmp_path / "c",
                    echo=None)
-    assert res["policies"] == ["untouched", "tuned-effort", "constant-effort:2"]
+    assert res["policies"] == ["untouched", "tuned-effort", "tuned-action", "constant-effort:2"]
     assert res["tuned"]["tuned-effort"]["protocol"].startswith("constant-effort:")
     assert res["tuned"]["tuned-effort"]["n_candidates"] == 5
+    # the growth modulation is the other lever: 5 efforts x growth 1, 0.75, 0.5, 0.25
+    assert res["tuned"]["tuned-action"]["n_candidates"] == 20
+    assert res["tuned"]["tuned-action"]["mean_return"] >= res["tuned"]["tuned-effort"][
+        "mean_return"]  # a superset of the effort candidates, on the same seeds
     # each side of the game has its own return: the summary's means are the episodes'
     for row in res["summary"]:
         eps = [e for e in res["episodes"] if e["policy"] == row["policy"]]

@@ -36,8 +36,8 @@ Policies are :func:`agents.make_agent` names (SB3 model files are pickles:
 trusted files only).
 
 **Tuned baselines and the oracle.**  ``tuned-schedule``, ``tuned-constant``,
-``tuned-flow-schedule`` (and ``tuned-effort`` on strains_v0) run the open-loop
-protocol of their family with the best mean return on the *training* seeds
+``tuned-flow-schedule`` (and ``tuned-effort``, ``tuned-action`` on strains_v0) run the
+open-loop protocol of their family with the best mean return on the *training* seeds
 (``tune_seeds``, default 0..14; :mod:`agents.tuning`), read from the tuning
 cache or tuned on the spot (:func:`training.tune.ensure_choice`, which says
 so); their table rows read ``tuned-schedule = schedule:220``, and
@@ -359,7 +359,8 @@ def default_references(env_id: str, env_kwargs: Mapping[str, Any] | None = None)
     """The baselines every policy is compared with unless told otherwise: untouched,
     the paper's protocol and the tuned open-loop baselines of the env's action mode
     (mix: ``schedule``, ``tuned-schedule``; flow: ``schedule``, ``tuned-constant``,
-    ``tuned-flow-schedule``; flow+mix: ``schedule``; strains_v0: ``tuned-effort``)."""
+    ``tuned-flow-schedule``; flow+mix: ``schedule``; strains_v0: ``tuned-effort`` and
+    ``tuned-action``)."""
     from .tune import probe_env
 
     env = probe_env(env_id, env_kwargs)
@@ -369,7 +370,7 @@ def default_references(env_id: str, env_kwargs: Mapping[str, Any] | None = None)
     finally:
         env.close()
     if env_id in STRAINS_IDS:
-        return [REFERENCE, "tuned-effort"]
+        return [REFERENCE, "tuned-effort", "tuned-action"]
     return [REFERENCE, "schedule", *DEFAULT_TUNED.get(mode, ())]
 
 
@@ -477,8 +478,8 @@ def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
     ``"default"`` in the list: :func:`default_references`).
 
     Tuned baselines (``tuned-schedule``, ``tuned-constant``,
-    ``tuned-flow-schedule``, ``tuned-effort``) run the protocol chosen on the
-    training seeds ``tune_seeds`` (cached in ``tuned_cache`` or the committed
+    ``tuned-flow-schedule``, ``tuned-effort``, ``tuned-action``) run the protocol chosen on
+    the training seeds ``tune_seeds`` (cached in ``tuned_cache`` or the committed
     ``docs/training/tuned``; tuned now, with a message, if missing); ``oracle``
     (``oracle:FAMILY``) is the per-seed best of the family's candidates on the
     evaluation seeds, an upper bound (its candidates' scores cached too).

@@ -24,7 +24,7 @@ second run only runs what is missing; cached scores found in
 ``flow-schedule``: 46 x 15 = 690 of about 1.5 s).
 
 ``conjugation-env evaluate`` resolves ``tuned-schedule``, ``tuned-constant``,
-``tuned-flow-schedule`` and ``tuned-effort`` through :func:`ensure_choice`:
+``tuned-flow-schedule``, ``tuned-effort`` and ``tuned-action`` through :func:`ensure_choice`:
 the cached choice, or a tuning run on the spot (it says so first).
 """
 
