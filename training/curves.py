@@ -96,16 +96,19 @@ def _band(curves: list[Curve], x: str) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return grid, ys.mean(axis=0), ys.min(axis=0), ys.max(axis=0)
 
 
-def plot_curves(curves: list[Curve], path: Path, title: str) -> Path:
-    """Two rows (:data:`TAGS`) by two columns (env steps, wall time); one line and
-    band per algorithm; the PNG written atomically."""
+def plot_curves(curves: list[Curve], path: Path, title: str,
+                steps_label: str = "env steps") -> Path:
+    """One row per :data:`TAGS` entry the runs logged (a run without an EvalCallback,
+    e.g. strains_v0's, has no evaluation row) by two columns (``steps_label``, wall
+    time); one line and band per algorithm; the PNG written atomically."""
     from conjugation_env.validation.report import pyplot, save_figure
 
     plt = pyplot()
-    fig, axes = plt.subplots(len(TAGS), 2, figsize=(10, 7), squeeze=False)
+    tags = {t: n for t, n in TAGS.items() if any(c.tag == t for c in curves)} or TAGS
+    fig, axes = plt.subplots(len(tags), 2, figsize=(10, 3.5 * len(tags)), squeeze=False)
     algos = sorted({c.algo for c in curves})
-    for row, (tag, name) in enumerate(TAGS.items()):
-        for col, (x, xlabel) in enumerate((("steps", "env steps"),
+    for row, (tag, name) in enumerate(tags.items()):
+        for col, (x, xlabel) in enumerate((("steps", steps_label),
                                            ("wall", "wall time (s)"))):
             ax = axes[row][col]
             for k, algo in enumerate(algos):
@@ -165,7 +168,10 @@ def main(argv: list[str] | None = None) -> Path:
         curves = read_runs(a.env_dir)
     except (ValueError, OSError) as e:
         p.error(str(e))
-    plot_curves(curves, a.out, a.title or _env_id(a.env_dir))
+    env_id = _env_id(a.env_dir)
+    # strains_v0's SB3 timesteps are agent steps (training.train_strains: one slot per strain)
+    steps = "agent steps (env steps x strains)" if env_id.endswith("strains_v0") else "env steps"
+    plot_curves(curves, a.out, a.title or env_id, steps_label=steps)
     atomic_write_text(a.out.with_suffix(".json"), json.dumps(budget(curves), indent=2) + "\n")
     print(f"{a.out} and {a.out.with_suffix('.json')} written ({len(curves)} curves)")
     return a.out
