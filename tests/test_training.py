@@ -528,6 +528,12 @@ def test_evaluate_strains_against_the_tuned_constant_effort(tmp_path):
         assert row["mean_return_recipients"] == pytest.approx(
             sum(e["return_recipients"] for e in eps) / len(eps))
     assert "donor strains' return" in (tmp_path / "summary.md").read_text()
+    # the burden-charged return is the objective: paired differences of it too
+    ret = {(e["policy"], e["seed"]): e["return"] for e in res["episodes"]}
+    for pair in res["pairwise_return"]:
+        d = [ret[pair["policy"], s] - ret[pair["reference"], s] for s in res["seeds"]]
+        assert pair["mean_diff"] == pytest.approx(sum(d) / len(d))
+    assert "mean Δreturn (paired)" in (tmp_path / "pairwise_return.md").read_text()
 
 
 def test_readme_supersuit_snippet_is_a_short_run_with_a_progress_bar(monkeypatch):

@@ -94,16 +94,18 @@ def _group_means(rows: Sequence[dict[str, Any]], policy: str) -> dict[str, float
 
 
 def pairwise(rows: Sequence[dict[str, Any]], policies: Sequence[str],
-             references: Sequence[str]) -> list[dict[str, Any]]:
+             references: Sequence[str], column: str = "final_Y") -> list[dict[str, Any]]:
     """Each policy against each reference, paired by env seed (columns
-    :data:`PAIRWISE_COLUMNS`): d = final Y(policy) - final Y(reference) per seed.
+    :data:`PAIRWISE_COLUMNS`): d = final Y(policy) - final Y(reference) per seed
+    (``column="return"``: the same for the episode's return, the env's objective
+    where it charges costs, e.g. strains_v0's burden).
 
     p-values are one-sided ("policy greater"), None where undefined (fewer than
     two pairs, or every difference zero).
     """
     from scipy import stats
 
-    y = {(r["policy"], r["seed"]): r["final_Y"] for r in rows}
+    y = {(r["policy"], r["seed"]): float(r[column]) for r in rows}
     out = []
     for ref in references:
         for p in policies:
@@ -163,11 +165,11 @@ def markdown_table(summary: Sequence[dict[str, Any]],
 
 
 def pairwise_table(pairs: Sequence[dict[str, Any]],
-                   labels: Mapping[str, str] | None = None) -> str:
+                   labels: Mapping[str, str] | None = None, quantity: str = "ΔY") -> str:
     """The :func:`pairwise` rows as a Markdown table (``labels`` as :func:`markdown_table`'s,
-    for policies and references alike)."""
+    for policies and references alike; ``quantity`` heads the difference column)."""
     labels = labels or {}
-    head = ("| policy | vs | n | mean ΔY (paired) | 95 % CI | wins/ties/losses "
+    head = (f"| policy | vs | n | mean {quantity} (paired) | 95 % CI | wins/ties/losses "
             "| paired t p (>) | Wilcoxon p (>) |")
     lines = [head, "|" + "---|" * 8]
     for s in pairs:

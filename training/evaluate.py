@@ -16,7 +16,8 @@ Every policy runs the same episodes: env seeds ``seed_base + i``, i < episodes
 (default ``seed_base`` 10 000: training, :mod:`training.train`, uses seeds
 below 10 000).  Under ``out``: ``episodes.csv`` and ``results.json`` (per
 episode: policy, episode, env seed, simulator seed, final ``Y`` =
-``info["Y"]`` at the end, return, steps, mixes), ``summary.md`` / ``summary.csv``
+``info["Y"]`` at the end, return, steps, mixes; strains_v0: the donor and
+recipient strains' returns), ``summary.md`` / ``summary.csv``
 (per policy: n, mean and sd of the final Y, t-based 95 % CI, gain over
 ``untouched`` (absolute and %), one-sided Welch t-test p and Mann-Whitney U p
 for "greater than untouched"; mean and sd of the return), ``pairwise.md`` /
@@ -25,7 +26,9 @@ every policy runs the same seeds, and the same seed gives the same trajectory
 until the policies' actions differ, so paired differences are far less noisy
 than the unpaired comparison: mean difference with its t-based 95 % CI, wins /
 ties / losses, one-sided paired t-test p and Wilcoxon signed-rank p for
-"greater than the reference"), and ``final_Y.png`` (bars: mean final Y, error
+"greater than the reference"), ``pairwise_return.md`` / ``.csv`` (the same for
+the episode's return, the env's own objective: the change of Y less the costs it
+charges, e.g. strains_v0's burden or a mix cost), and ``final_Y.png`` (bars: mean final Y, error
 bars: 95 % CI, dots: episodes).  ``untouched`` is added as the reference if it
 is not listed; the other ``references`` are added to the policies too.  All
 files are written atomically.  ``workers=N`` runs batches of episodes in a
@@ -516,7 +519,8 @@ def evaluate(env_id: str, policies: Sequence[str], *, episodes: int = 15,
               "tuned": {p: {**asdict(c), "seeds": list(c.seeds)} for p, c in tuned.items()},
               "oracle": oracle_info,
               "summary": summarise(rows, policies),
-              "pairwise": pairwise(rows, policies, references)}
+              "pairwise": pairwise(rows, policies, references),
+              "pairwise_return": pairwise(rows, policies, references, column="return")}
     out = Path(out)
     _, ptable = _write_results(out, result)
     if echo is not None:
@@ -555,7 +559,8 @@ class _EpisodeBar:
 
 #: The files :func:`evaluate` writes under ``out``.
 OUTPUT_FILES = ("episodes.csv", "summary.csv", "summary.md", "pairwise.csv", "pairwise.md",
-                "results.json", "final_Y.png", "oracle.csv")
+                "pairwise_return.csv", "pairwise_return.md", "results.json", "final_Y.png",
+                "oracle.csv")
 
 
 def _labels(result: Mapping[str, Any]) -> dict[str, str]:
@@ -595,6 +600,12 @@ def _write_results(out: Path, result: dict[str, Any]) -> tuple[str, str]:
     atomic_write_text(out / "pairwise.csv", _csv_text(pairs, PAIRWISE_COLUMNS))
     atomic_write_text(out / "pairwise.md", f"# {env_id}: paired final-Y differences on seeds "
                       f"{seeds[0]}..{seeds[-1]}\n\n" + ptable)
+    rtable = pairwise_table(result["pairwise_return"], labels, "Δreturn") + _notes(result)
+    atomic_write_text(out / "pairwise_return.csv",
+                      _csv_text(result["pairwise_return"], PAIRWISE_COLUMNS))
+    atomic_write_text(out / "pairwise_return.md", f"# {env_id}: paired return differences on "
+                      f"seeds {seeds[0]}..{seeds[-1]} (the return: the change of Y, less the "
+                      "env's costs where it charges any)\n\n" + rtable)
     if result["oracle"]:
         oracle_rows = [{"oracle": p, "seed": r["seed"], "protocol": o["per_seed"][r["episode"]],
                         "final_Y": r["final_Y"], "return": r["return"]}
