@@ -639,17 +639,23 @@ def test_policy_lists_keep_names_with_number_lists_whole():
     assert split_names("3,untouched") == ["3", "untouched"]  # refused later, by name
 
 
-def test_the_committed_scalars_mixing_policy_reproduces_its_documented_episode():
-    """training/policies/mixing_v0_ppo_scalars.zip is the exported seed-10 run of
-    docs/training/retrained/mixing_ppo_terminal_32k: on held-out seed 10000 it mixes
-    once, at 420 min, by the colony, and ends at the documented final Y."""
+@pytest.mark.parametrize("env_id, policy, doc, run, kwargs", [
+    (ENV, "mixing_v0_ppo_scalars.zip", "mixing_ppo_terminal_32k", "ppo_seed10",
+     {"grid_obs": False}),
+    ("conjugation_env/Flow-v0", "flow_v0_ppo_terminal.zip", "flow_terminal/evaluation",
+     "ppo_seed10", {}),
+])
+def test_a_committed_policy_reproduces_its_documented_episode(env_id, policy, doc, run, kwargs):
+    """training/policies/mixing_v0_ppo_scalars.zip and flow_v0_ppo_terminal.zip are
+    exports of the seed-10 runs documented under docs/training/retrained: on held-out
+    seed 10000 each gives the documented episode (final Y, return, mixes)."""
     from training.evaluate import run_episodes
 
-    doc = ROOT / "docs/training/retrained/mixing_ppo_terminal_32k/episodes.csv"
-    with open(doc) as f:
+    with open(ROOT / "docs/training/retrained" / doc / "episodes.csv") as f:
         documented = next(r for r in csv.DictReader(f)
-                          if "ppo_seed10" in r["policy"] and r["seed"] == "10000")
-    row = run_episodes(ENV, "ppo:training/policies/mixing_v0_ppo_scalars.zip", [10_000],
-                       {"grid_obs": False})[0]
-    assert (row["mixes"], row["mix_minutes"]) == (1, documented["mix_minutes"]) == (1, "420")
+                          if f"/{run}/" in r["policy"] and r["seed"] == "10000")
+    row = run_episodes(env_id, f"ppo:training/policies/{policy}", [10_000], kwargs)[0]
+    assert (row["mixes"], row["mix_minutes"]) == (int(documented["mixes"]),
+                                                   documented["mix_minutes"])
     assert row["final_Y"] == float(documented["final_Y"])
+    assert row["return"] == pytest.approx(float(documented["return"]), abs=1e-12)
