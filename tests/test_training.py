@@ -644,11 +644,14 @@ def test_policy_lists_keep_names_with_number_lists_whole():
      {"grid_obs": False}),
     ("conjugation_env/Flow-v0", "flow_v0_ppo_terminal.zip", "flow_terminal/evaluation",
      "ppo_seed10", {}),
+    ("strains_v0", "strains_v0_ppo_cooperative.zip", "strains_cooperative/evaluation",
+     "ppo_seed20", {"flat_obs": True, "grid_shape": 12, "reward_mode": "cooperative"}),
 ])
 def test_a_committed_policy_reproduces_its_documented_episode(env_id, policy, doc, run, kwargs):
-    """training/policies/mixing_v0_ppo_scalars.zip and flow_v0_ppo_terminal.zip are
-    exports of the seed-10 runs documented under docs/training/retrained: on held-out
-    seed 10000 each gives the documented episode (final Y, return, mixes)."""
+    """training/policies/mixing_v0_ppo_scalars.zip, flow_v0_ppo_terminal.zip and
+    strains_v0_ppo_cooperative.zip are exports of runs documented under
+    docs/training/retrained: on held-out seed 10000 each gives the documented episode
+    (final Y, return, mixes)."""
     from training.evaluate import run_episodes
 
     with open(ROOT / "docs/training/retrained" / doc / "episodes.csv") as f:

@@ -101,6 +101,11 @@ of an agent's observation, either form: ``layout.split(obs)["own_plasmid"]``.
   0.312, 0.281, 0.350 at effort 0, 0.5, 1, 1.5, 2 and the charge at price 1 was
   0.48 at effort 1 and 0.93 at effort 2, so at price 0.5 the best constant
   effort is 1 (return 0.07), not the maximum (-0.12); at price 1 it would be 0.
+  The growth modulation g itself is not charged, and slowing growth pays: fewer
+  new plasmid-free cells dilute Y, and there is less growth for the burden to
+  take.  Every strain at effort 1.5 and growth 0.25 returns 0.285 on training
+  seeds 0-14 against 0.028 for the model's effort 1 at growth 1, the best of
+  20 constant actions (``tuned-action`` in :mod:`agents.strains`).
 * ``"competitive"``: per step, let ``at_risk_k`` = plasmid-free cells of strain
   k at the decision plus those born to them by division during the step (every
   recipient cell that could have been converted), ``at_risk`` their sum over
