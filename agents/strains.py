@@ -42,7 +42,8 @@ from conjugation_env.envs.observation import ObservationLayout
 from .baselines import episode_rng
 
 __all__ = ["StrainPolicy", "ModelStrainPolicy", "ConstantEffortPolicy", "RandomStrainPolicy",
-           "SharedSB3StrainPolicy", "RLlibStrainPolicy", "make_strain_agent", "STRAIN_BASELINES"]
+           "SharedSB3StrainPolicy", "RLlibStrainPolicy", "make_strain_agent", "STRAIN_BASELINES",
+           "constant_efforts"]
 
 
 class StrainPolicy:
@@ -164,22 +165,35 @@ class RLlibStrainPolicy(StrainPolicy):
 STRAIN_BASELINES = {"untouched": ModelStrainPolicy, "random": RandomStrainPolicy}
 
 
+def constant_efforts(name: str) -> tuple[float, float] | None:
+    """(donor strains' effort, recipient strains' effort) of a ``constant-effort:E``
+    (E for both) or ``constant-effort:D,R`` name; None for any other name (the
+    range is checked by :class:`ConstantEffortPolicy`)."""
+    algo, sep, path = name.partition(":")
+    if not sep or algo != "constant-effort":
+        return None
+    try:
+        efforts = [float(x) for x in path.split(",")]
+    except ValueError:
+        return None
+    if len(efforts) == 1:
+        return efforts[0], efforts[0]
+    return (efforts[0], efforts[1]) if len(efforts) == 2 else None
+
+
 def make_strain_agent(name: str, par_env: Any, **kw: Any) -> StrainPolicy:
     """A strain policy by name (see the module docstring)."""
     from .sb3 import ALGOS
-    from .tuning import tuned_agent
+    from .tuning import STRAIN_FAMILIES, TUNED_AGENTS, tuned_agent
 
     if name in STRAIN_BASELINES:
         return STRAIN_BASELINES[name](par_env, **kw)
-    if name in ("tuned-effort", "tuned-action"):
+    if TUNED_AGENTS.get(name) in STRAIN_FAMILIES:
         return tuned_agent(name, par_env, **kw)
     algo, sep, path = name.partition(":")
     if sep and algo == "constant-effort":
-        try:
-            efforts = [float(x) for x in path.split(",")]
-        except ValueError:
-            efforts = []
-        if len(efforts) not in (1, 2):
+        efforts = constant_efforts(name)
+        if efforts is None:
             raise ValueError(f"strain agent {name!r}: expected constant-effort:E (every "
                              "strain's conjugation effort) or constant-effort:D,R (donor "
                              "strains', recipient strains')")

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["summarise", "pairwise", "markdown_table", "pairwise_table", "REFERENCE",
+           "GROUP_COLUMNS",
            "SUMMARY_COLUMNS", "PAIRWISE_COLUMNS"]
 
 #: The policy every other is compared with: the model left alone.
@@ -37,9 +38,12 @@ REFERENCE = "untouched"
 SUMMARY_COLUMNS = ("policy", "n", "mean_Y", "sd_Y", "ci95_low", "ci95_high", "gain_Y",
                    "gain_pct", "welch_p", "mannwhitney_p", "mean_return", "sd_return",
                    "mean_return_donors", "mean_return_recipients")
-#: Episode columns of group returns (strains_v0) -> their summary means.
-_GROUP_MEANS = {"return_donors": "mean_return_donors",
-                "return_recipients": "mean_return_recipients"}
+#: Episode columns of an env with agent groups (strains_v0's donor and recipient
+#: strains: the mean over the group's agents of each agent's summed rewards); empty
+#: ("") for a single-agent env.
+GROUP_COLUMNS = {"donors": "return_donors", "recipients": "return_recipients"}
+#: Episode columns of group returns -> their summary means.
+_GROUP_MEANS = {column: f"mean_{column}" for column in GROUP_COLUMNS.values()}
 PAIRWISE_COLUMNS = ("policy", "reference", "n", "mean_diff", "ci95_low", "ci95_high", "wins",
                     "ties", "losses", "paired_t_p", "wilcoxon_p")
 

@@ -79,6 +79,7 @@ from conjugation_env.parallel import run_tasks
 from conjugation_env.sim.io import atomic_path, atomic_write_text
 
 from .comparison import (
+    GROUP_COLUMNS,
     PAIRWISE_COLUMNS,
     REFERENCE,
     SUMMARY_COLUMNS,
@@ -98,10 +99,6 @@ __all__ = ["evaluate", "default_references", "check_policy", "run_episodes", "ru
 EVAL_SEED_BASE = 10_000
 EPISODE_COLUMNS = ("policy", "episode", "seed", "sim_seed", "final_Y", "return", "steps",
                    "mixes", "mix_minutes", "return_donors", "return_recipients")
-#: Episode columns of an env with agent groups (strains_v0's donor and recipient
-#: strains: the mean over the group's agents of each agent's summed rewards); empty
-#: ("") for a single-agent env.
-GROUP_COLUMNS = {"donors": "return_donors", "recipients": "return_recipients"}
 #: The ids under which ``evaluate`` takes the PettingZoo strains env.
 STRAINS_IDS = ("strains_v0", "conjugation_env/strains_v0")
 #: The policy name of the per-seed upper bound (``oracle`` or ``oracle:FAMILY``).

@@ -52,7 +52,7 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from functools import partial
 from pathlib import Path
@@ -68,11 +68,30 @@ ENV_ID = "conjugation_env/Mixing-v0"
 HELD_OUT = 10_000
 
 
+def _copies(sim: Any) -> Callable[[], Any]:
+    """A maker of independent copies of ``sim``'s state now (each a new Simulator
+    rebuilt from the same saved arrays)."""
+    from conjugation_env.sim import Simulator
+
+    meta, arrays = sim.to_state()
+    meta = copy.deepcopy(meta)
+    arrays = {name: np.array(v, copy=True) for name, v in arrays.items()}
+    return lambda: Simulator.from_state(copy.deepcopy(meta),
+                                        {name: v.copy() for name, v in arrays.items()})
+
+
+def _continue_with(base: Any, sim: Any, decision: int) -> None:
+    """Make the unwrapped env ``base`` go on from ``sim`` at decision ``decision``, with
+    its whole mixing budget and the reward counted from ``sim``'s Y."""
+    base.engine.sim, base.engine.decision = sim, decision
+    base._mixes_left = base.mix_budget
+    base._last_y = sim.Y
+
+
 def _seed_runs(seed: int, env_id: str, env_kwargs: Mapping[str, Any], times: Sequence[float],
                replicates: int) -> list[list[float]]:
     """Final Y of one seed: ``[minute][replicate]``."""
     from conjugation_env.envs import make  # registers the ids
-    from conjugation_env.sim import Simulator
 
     env = make(env_id, **dict(env_kwargs))
     base = env.unwrapped
@@ -89,18 +108,13 @@ def _seed_runs(seed: int, env_id: str, env_kwargs: Mapping[str, Any], times: Seq
         if abs(base.engine.sim.minutes - minute) > 1e-6 or k >= base.n_decisions:
             raise ValueError(f"times: {minute:g} min is not a decision instant of {env_id} "
                              f"(decisions at {base.engine.sim.minutes:g} min and so on)")
-        meta, arrays = base.engine.sim.to_state()
-        meta = copy.deepcopy(meta)
-        arrays = {name: np.array(v, copy=True) for name, v in arrays.items()}
+        fresh = _copies(base.engine.sim)
         ys = []
         for r in range(replicates):
-            sim = Simulator.from_state(copy.deepcopy(meta),
-                                       {name: v.copy() for name, v in arrays.items()})
+            sim = fresh()
             if r > 0:  # an independent stream from the mix on
                 sim.rng = np.random.default_rng([seed, int(round(minute)), r])
-            base.engine.sim, base.engine.decision = sim, k
-            base._mixes_left = base.mix_budget
-            base._last_y = sim.Y
+            _continue_with(base, sim, k)
             base.step(1)
             for _ in range(base.n_decisions - k - 1):
                 base.step(0)
@@ -116,25 +130,19 @@ def _protocol_runs(seed: int, env_id: str, env_kwargs: Mapping[str, Any],
     start state with an independent random stream."""
     from agents import make_agent
     from conjugation_env.envs import make  # registers the ids
-    from conjugation_env.sim import Simulator
 
     env = make(env_id, **dict(env_kwargs))
     base = env.unwrapped
     base.reset(seed=seed)
-    meta, arrays = base.engine.sim.to_state()
-    meta = copy.deepcopy(meta)
-    arrays = {name: np.array(v, copy=True) for name, v in arrays.items()}
+    fresh = _copies(base.engine.sim)
     out = []
     for j, name in enumerate(protocols):
         agent = make_agent(name, env)
         ys = []
         for r in range(replicates):
-            sim = Simulator.from_state(copy.deepcopy(meta),
-                                       {k: v.copy() for k, v in arrays.items()})
+            sim = fresh()
             sim.rng = np.random.default_rng([seed, j, r, 1])
-            base.engine.sim, base.engine.decision = sim, 0
-            base._mixes_left = base.mix_budget
-            base._last_y = sim.Y
+            _continue_with(base, sim, 0)
             agent.reset(seed=seed)
             obs, info = base._observation(), base._info()
             for _ in range(base.n_decisions):
@@ -267,12 +275,11 @@ def main(argv: list[str] | None = None) -> None:
     except ValueError as e:
         ap.error(str(e))
     res = interaction_test(y)
-    label = ", ".join(f"{c:g}" if isinstance(c, float) else c for c in choices)
-    print(f"{a.env_id}: {res['seeds']} training seeds x {what}s {label} x "
+    names = [f"{c:g}" if isinstance(c, float) else c for c in choices]
+    print(f"{a.env_id}: {res['seeds']} training seeds x {what}s {', '.join(names)} x "
           f"{res['replicates']} replicates")
     print(f"mean final Y by {what}: " + ", ".join(
-        f"{c:g}: {v:.4f}" if isinstance(c, float) else f"{c}: {v:.4f}"
-        for c, v in zip(choices, res["minute_means"], strict=True)))
+        f"{c}: {v:.4f}" for c, v in zip(names, res["minute_means"], strict=True)))
     print(f"replicate noise sd {res['noise_sd']:.4f}; seed x {what} interaction sd "
           f"{res['interaction_sd']:.4f} (F {res['F']:.2f}, p {res['p']:.2f}; one-sided 95 % "
           f"upper bound {res['interaction_sd_upper']:.4f})")

@@ -35,24 +35,11 @@ from typing import Any
 
 import numpy as np
 
+from agents.strains import constant_efforts
+
 __all__ = ["constant_game", "game_markdown", "main"]
 
 _PREFIX = "constant-effort:"
-
-
-def _pair(policy: str) -> tuple[float, float] | None:
-    """(D, R) of a ``constant-effort:D,R`` policy name (``constant-effort:E`` is (E, E));
-    None for any other policy."""
-    if not policy.startswith(_PREFIX):
-        return None
-    parts = policy[len(_PREFIX):].split(",")
-    try:
-        values = [float(x) for x in parts]
-    except ValueError:
-        return None
-    if len(values) == 1:
-        return values[0], values[0]
-    return (values[0], values[1]) if len(values) == 2 else None
 
 
 def constant_game(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
@@ -71,7 +58,7 @@ def constant_game(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """
     cells: dict[tuple[float, float], list[tuple[float, float]]] = {}
     for r in rows:
-        pair = _pair(str(r["policy"]))
+        pair = constant_efforts(str(r["policy"]))
         if pair is None:
             continue
         d, rec = r.get("return_donors", ""), r.get("return_recipients", "")
