@@ -8,7 +8,11 @@ wash-out), then, side by side in one process, times
   conjugation, wash-out, physics), and
 * ``space.step(dt)`` of a bare pymunk space holding the same bodies, shapes
   and contacts (rebuilt from the simulator's state before each round, with
-  the same solver settings),
+  the same solver settings), and
+* pymunk's step alone in the simulator's own space (``World.step``, none of
+  the simulator's stages): what the grown space costs against the fresh one
+  over the same bodies (``own-space step``, printed as a multiple of the bare
+  step; the iteration cannot be cheaper than it),
 
 in alternating rounds of one growth cycle (``growth_speed`` iterations, so each
 round holds one growth tick with its divisions), and prints the ratio of the
@@ -84,7 +88,7 @@ def measure(cells: int, rounds: int, steps: int | None = None, seed: int = 0,
     sim.run(2 * sim.params.growth_speed)  # two growth ticks: the lattice now touches
     dt = sim.params.pymunk_steps
     tick = time.thread_time if clock == "cpu" else time.perf_counter
-    t_sim, t_bare = [], []
+    t_sim, t_bare, t_space = [], [], []
     for k in sim.timings:
         sim.timings[k] = 0.0
     for _ in range(rounds):
@@ -97,16 +101,22 @@ def measure(cells: int, rounds: int, steps: int | None = None, seed: int = 0,
             space.step(dt)
         t_bare.append((tick() - t0) / steps)
         t0 = tick()
+        for _ in range(steps):  # pymunk's step alone, in the simulator's own grown space
+            sim.world.step()
+        t_space.append((tick() - t0) / steps)
+        t0 = tick()
         for _ in range(steps):
             sim.step()
         t_sim.append((tick() - t0) / steps)
         del space
     s, b = statistics.median(t_sim), statistics.median(t_bare)
+    g = statistics.median(t_space)
     ratios = sorted(a / c for a, c in zip(t_sim, t_bare, strict=True))
     stages = sim.timing_report()
     total = sum(stages.values())
     return {"cells": sim.cells.n, "sim_ms": 1e3 * s, "bare_ms": 1e3 * b, "ratio": s / b,
             "ratio_lo": ratios[0], "ratio_hi": ratios[-1],
+            "space_ms": 1e3 * g, "space_ratio": g / b,
             "shares": {k: v / total for k, v in stages.items()}}
 
 
@@ -132,7 +142,8 @@ def main() -> None:
         shares = "  ".join(f"{k} {100 * v:.0f}%" for k, v in r["shares"].items())
         print(f"cells={r['cells']:5d}  iteration {r['sim_ms']:.3f} ms  bare step "
               f"{r['bare_ms']:.3f} ms  ratio {r['ratio']:.3f} (rounds {r['ratio_lo']:.3f}-"
-              f"{r['ratio_hi']:.3f})   [{shares}]", flush=True)
+              f"{r['ratio_hi']:.3f})  own-space step {r['space_ms']:.3f} ms "
+              f"({r['space_ratio']:.3f}x bare)   [{shares}]", flush=True)
         ratio = r["ratio"]
     print(f"ratio={ratio:.3f}")
 

@@ -53,3 +53,14 @@ def test_a_folder_without_runs_is_refused_by_name(tmp_path, capsys):
         curves.main([str(tmp_path), "--out", str(tmp_path / "x.png")])
     assert e.value.code == 2
     assert "no <algo>_seed<S> run folders" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("config, label", [
+    ({"env_id": "conjugation_env/Mixing-v0"}, "return (change of Y)"),
+    ({"env_id": "conjugation_env/strains_v0"}, "return (change of Y minus the burden charge)"),
+    ({"env_id": "conjugation_env/strains_v0", "env_kwargs": {"reward_mode": "competitive"}},
+     "return (donors: transfers made; recipients: minus the share converted)"),
+])
+def test_the_return_axis_names_what_the_run_was_rewarded_for(config, label):
+    """strains_v0's competitive return is not a change of Y: the axis says what it is."""
+    assert curves.return_label(config) == label

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Curve", "read_run", "read_runs", "plot_curves", "main", "TAGS"]
+__all__ = ["Curve", "read_run", "read_runs", "plot_curves", "return_label", "main", "TAGS"]
 
 #: The plotted TensorBoard scalars and their panel titles.
 TAGS = {"rollout/ep_rew_mean": "training episodes (stochastic policy)",
@@ -97,10 +97,12 @@ def _band(curves: list[Curve], x: str) -> tuple[np.ndarray, np.ndarray, np.ndarr
 
 
 def plot_curves(curves: list[Curve], path: Path, title: str,
-                steps_label: str = "env steps") -> Path:
+                steps_label: str = "env steps",
+                return_label: str = "return (change of Y)") -> Path:
     """One row per :data:`TAGS` entry the runs logged (a run without an EvalCallback,
     e.g. strains_v0's, has no evaluation row) by two columns (``steps_label``, wall
-    time); one line and band per algorithm; the PNG written atomically."""
+    time); one line and band per algorithm, the y axis labelled ``return_label``; the
+    PNG written atomically."""
     from conjugation_env.validation.report import pyplot, save_figure
 
     plt = pyplot()
@@ -122,7 +124,7 @@ def plot_curves(curves: list[Curve], path: Path, title: str,
                 ax.fill_between(grid, lo, hi, color=colour, alpha=0.25, linewidth=0,
                                 label=f"{algo.upper()} lowest to highest seed")
             ax.set_xlabel(xlabel)
-            ax.set_ylabel("return (change of Y)")
+            ax.set_ylabel(return_label)
             ax.set_title(name, fontsize=9)
             ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=8, loc="lower right")
@@ -146,13 +148,27 @@ def budget(curves: list[Curve]) -> list[dict[str, float | int | str]]:
     return rows
 
 
-def _env_id(env_dir: Path) -> str:
-    """The env id its runs' ``config.json`` names (the folder name without one)."""
+def _config(env_dir: Path) -> dict:
+    """The first run's ``config.json`` under ``env_dir`` (``{}`` without one)."""
     for config in sorted(Path(env_dir).glob("*_seed*/config.json")):
-        env_id = json.loads(config.read_text(encoding="utf-8")).get("env_id")
-        if env_id:
-            return str(env_id)
-    return Path(env_dir).name
+        return json.loads(config.read_text(encoding="utf-8"))
+    return {}
+
+
+#: What strains_v0's return is, by ``reward_mode`` (its per-agent reward summed).
+STRAINS_RETURNS = {
+    "cooperative": "return (change of Y minus the burden charge)",
+    "competitive": "return (donors: transfers made; recipients: minus the share converted)",
+}
+
+
+def return_label(config: dict) -> str:
+    """The y-axis label of a run's return: the change of Y for the Gymnasium envs,
+    strains_v0's own reward by its ``reward_mode`` (default cooperative)."""
+    if not str(config.get("env_id", "")).endswith("strains_v0"):
+        return "return (change of Y)"
+    mode = (config.get("env_kwargs") or {}).get("reward_mode", "cooperative")
+    return STRAINS_RETURNS.get(mode, f"return ({mode} reward)")
 
 
 def main(argv: list[str] | None = None) -> Path:
@@ -168,10 +184,12 @@ def main(argv: list[str] | None = None) -> Path:
         curves = read_runs(a.env_dir)
     except (ValueError, OSError) as e:
         p.error(str(e))
-    env_id = _env_id(a.env_dir)
+    config = _config(a.env_dir)
+    env_id = str(config.get("env_id") or Path(a.env_dir).name)
     # strains_v0's SB3 timesteps are agent steps (training.train_strains: one slot per strain)
     steps = "agent steps (env steps x strains)" if env_id.endswith("strains_v0") else "env steps"
-    plot_curves(curves, a.out, a.title or env_id, steps_label=steps)
+    plot_curves(curves, a.out, a.title or env_id, steps_label=steps,
+                return_label=return_label(config))
     atomic_write_text(a.out.with_suffix(".json"), json.dumps(budget(curves), indent=2) + "\n")
     print(f"{a.out} and {a.out.with_suffix('.json')} written ({len(curves)} curves)")
     return a.out
