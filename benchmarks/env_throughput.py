@@ -14,15 +14,21 @@ for Mixing-v0, 25 for Flow-v0); vector envs auto-reset finished episodes
 inside the timed steps.  Steps/s counts env steps summed over the
 sub-environments; sim-min/s is simulated minutes (decision_minutes per step).
 The single-env line also reports the reset times: a cache miss (pre-growth
-to start_minutes) and a cache hit (restore only).
+to start_minutes) and a cache hit (restore only).  Every line reports the
+simulator's own seconds per env step (``timing_info``): a vector run's rise
+over the single run's is what the sub-envs lose to sharing the cores (caches,
+memory bandwidth, clock); the ``lockstep wait`` is the share of the run the
+faster sub-envs spend waiting for the slowest at each step.
 
     python benchmarks/env_throughput.py
     python benchmarks/env_throughput.py --ids conjugation_env/Mixing-v0 --steps 10
+    python benchmarks/env_throughput.py --ids conjugation_env/Mixing-v0 --repeats 5 --no-sb3
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 
 import gymnasium as gym
@@ -37,7 +43,8 @@ EXTRA_KWARGS = {"conjugation_env/Conjugation-v0": {"scene": "traps", "action_mod
 
 
 def _kwargs(env_id: str) -> dict:
-    return dict(EXTRA_KWARGS.get(env_id, {}))
+    # timing_info: each step's info carries its simulator seconds (sim_seconds)
+    return {**EXTRA_KWARGS.get(env_id, {}), "timing_info": True}
 
 
 def _max_steps(env_id: str) -> int:
@@ -73,19 +80,29 @@ def bench_single(env_id: str, steps: int, seed: int) -> dict:
     hit = time.perf_counter() - t0
     env.action_space.seed(seed)
     dt_min = env.unwrapped.decision_minutes
-    elapsed, done_steps, minutes = 0.0, 0, 0.0
+    elapsed, done_steps, minutes, sim_s = 0.0, 0, 0.0, 0.0
     while done_steps < steps:
         t0 = time.perf_counter()
         _, _, term, trunc, info = env.step(env.action_space.sample())
         elapsed += time.perf_counter() - t0
         done_steps += 1
         minutes += info["step_minutes"]
+        sim_s += info["sim_seconds"]
         if term or trunc:
             env.reset()
     env.close()
     return {"steps_per_s": done_steps / elapsed, "sim_min_per_s": minutes / elapsed,
             "reset_miss_s": miss, "reset_hit_s": hit, "steps": done_steps,
-            "decision_minutes": dt_min}
+            "decision_minutes": dt_min, "sim_ms_per_step": 1e3 * sim_s / done_steps}
+
+
+def _sim_seconds(info, n_envs: int) -> np.ndarray:
+    """Each sub-env's simulator seconds in one vector step (0 for an auto-reset step)."""
+    if isinstance(info, dict):  # gymnasium's vector info: arrays with a "_key" mask
+        if "sim_seconds" not in info:
+            return np.zeros(n_envs)
+        return np.where(info["_sim_seconds"], info["sim_seconds"], 0.0)
+    return np.array([i.get("sim_seconds", 0.0) for i in info])  # SB3: a list of dicts
 
 
 def bench_vector(env_id: str, steps: int, n_envs: int, seed: int, kind: str) -> dict:
@@ -104,17 +121,24 @@ def bench_vector(env_id: str, steps: int, n_envs: int, seed: int, kind: str) -> 
         envs = SubprocVecEnv(fns)
         envs.seed(seed)
         envs.reset()
+    sim_s = slowest_s = 0.0
     try:
         t0 = time.perf_counter()
         for _ in range(steps):
             actions = np.stack([np.asarray(space.sample()) for _ in range(n_envs)])
-            envs.step(actions)
+            info = envs.step(actions)[-1]
+            each = _sim_seconds(info, n_envs)
+            sim_s += float(each.sum())
+            slowest_s += float(each.max())
         elapsed = time.perf_counter() - t0
     finally:
         envs.close()
     total = steps * n_envs
+    # the vector env waits for its slowest sub-env at every step: the lockstep share is
+    # the time the others wait, as a share of the run
     return {"steps_per_s": total / elapsed, "sim_min_per_s": total * dt_min / elapsed,
-            "steps": total}
+            "steps": total, "sim_ms_per_step": 1e3 * sim_s / total,
+            "lockstep": (slowest_s - sim_s / n_envs) / elapsed}
 
 
 def main() -> None:
@@ -125,24 +149,44 @@ def main() -> None:
     ap.add_argument("--envs", type=int, default=2, help="subprocess envs in the vector runs")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-sb3", action="store_true", help="skip SB3's SubprocVecEnv")
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="alternating single and vector runs (seed + 1000 k); prints the "
+                         "speed-up of each vector run over the single run before it and "
+                         "its min, median and max")
     args = ap.parse_args()
     try:
         import stable_baselines3  # noqa: F401
         have_sb3 = not args.no_sb3
     except ImportError:
         have_sb3 = False
+    if args.repeats < 1:
+        ap.error(f"--repeats={args.repeats}: expected an integer >= 1")
     print(f"{'env':34s} {'config':12s} {'steps/s':>9s} {'sim-min/s':>10s}  notes")
+    kinds = ["async"] + (["subproc"] if have_sb3 else [])
     for env_id in args.ids:
         steps = args.steps or _max_steps(env_id)
-        r = bench_single(env_id, steps, args.seed)
-        print(f"{env_id:34s} {'single':12s} {r['steps_per_s']:9.2f} {r['sim_min_per_s']:10.1f}  "
-              f"{r['steps']} steps of {r['decision_minutes']:g} min; reset: miss "
-              f"{r['reset_miss_s'] * 1e3:.0f} ms, hit {r['reset_hit_s'] * 1e3:.1f} ms")
-        kinds = ["async"] + (["subproc"] if have_sb3 else [])
-        for kind in kinds:
-            v = bench_vector(env_id, steps, args.envs, args.seed, kind)
-            print(f"{env_id:34s} {kind + ' x' + str(args.envs):12s} {v['steps_per_s']:9.2f} "
-                  f"{v['sim_min_per_s']:10.1f}  {v['steps']} steps in all")
+        speedups: dict[str, list[float]] = {kind: [] for kind in kinds}
+        for rep in range(args.repeats):  # single and vector runs alternate
+            seed = args.seed + 1000 * rep
+            r = bench_single(env_id, steps, seed)
+            print(f"{env_id:34s} {'single':12s} {r['steps_per_s']:9.2f} "
+                  f"{r['sim_min_per_s']:10.1f}  {r['steps']} steps of "
+                  f"{r['decision_minutes']:g} min; reset: miss {r['reset_miss_s'] * 1e3:.0f} ms,"
+                  f" hit {r['reset_hit_s'] * 1e3:.1f} ms; simulator "
+                  f"{r['sim_ms_per_step']:.0f} ms per step")
+            for kind in kinds:
+                v = bench_vector(env_id, steps, args.envs, seed, kind)
+                speedups[kind].append(v["steps_per_s"] / r["steps_per_s"])
+                print(f"{env_id:34s} {kind + ' x' + str(args.envs):12s} "
+                      f"{v['steps_per_s']:9.2f} {v['sim_min_per_s']:10.1f}  {v['steps']} steps "
+                      f"in all: {speedups[kind][-1]:.2f}x the single run before it; "
+                      f"simulator {v['sim_ms_per_step']:.0f} ms per step, lockstep wait "
+                      f"{100 * v['lockstep']:.0f} %")
+        for kind, ups in speedups.items():
+            print(f"{env_id:34s} {kind + ' x' + str(args.envs):12s} speed-up over "
+                  f"{len(ups)} repeats: min {min(ups):.2f}, median "
+                  f"{statistics.median(ups):.2f}, max {max(ups):.2f} "
+                  f"({statistics.median(ups) / args.envs:.2f} of {args.envs}x)")
 
 
 if __name__ == "__main__":

@@ -56,3 +56,17 @@ def test_episode_cost_reports_the_episode_against_its_pymunk_floor():
     assert episode > 0 and floor > 0
     assert ratio == pytest.approx(episode / floor, rel=0.02, abs=2e-3)
     assert int(row[-1]) > 60  # the colony grew from the 60 cells the episode starts with
+
+
+def test_env_throughput_reports_the_speed_up_and_what_holds_it_back():
+    lines = _run("env_throughput.py", "--ids", "conjugation_env/Mixing-v0", "--steps", "2",
+                 "--envs", "2", "--repeats", "2", "--no-sb3")
+    text = [" ".join(line) for line in lines]
+    singles = [t for line, t in zip(lines, text, strict=True) if line[1] == "single"]
+    vectors = [t for line, t in zip(lines, text, strict=True)
+               if line[1:3] == ["async", "x2"] and "the single run before it" in t]
+    assert len(singles) == len(vectors) == 2
+    assert all("simulator" in t and "ms per step" in t for t in singles + vectors)
+    assert all("lockstep wait" in t for t in vectors)
+    summary = text[-1]
+    assert "speed-up over 2 repeats" in summary and "of 2x" in summary
