@@ -70,3 +70,29 @@ def test_env_throughput_reports_the_speed_up_and_what_holds_it_back():
     assert all("lockstep wait" in t for t in vectors)
     summary = text[-1]
     assert "speed-up over 2 repeats" in summary and "of 2x" in summary
+
+
+def test_grown_space_times_the_same_colony_four_ways():
+    lines = _run("grown_space.py", "--cells", "60", "--iterations", "40", "--steps", "2",
+                 "--rounds", "1")
+    assert lines[0][:3] == ["iteration", "cells", "fresh"]
+    (iteration, cells, fresh, own, reindexed, moved), = lines[1:]
+    assert int(iteration) == 40 and int(cells) >= 60
+    assert float(fresh) > 0 and min(float(own), float(reindexed), float(moved)) > 0
+
+
+def test_moving_a_space_keeps_every_body_shape_and_pilus(monkeypatch):
+    """The moved space holds the same objects, and the old one is left empty."""
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    from tests.scripts import load_script
+
+    mod = load_script("benchmarks/grown_space.py")
+    sim = mod._grown(60, 40, seed=0)
+    old = sim.world.space
+    bodies, shapes, pili = set(old.bodies), set(old.shapes), set(old.constraints)
+    new = mod.moved_into_new_space(old)
+    assert set(new.bodies) == bodies and len(new.shapes) == len(shapes)
+    assert set(new.constraints) == pili
+    assert (new.iterations, new.collision_slop) == (old.iterations, old.collision_slop)
+    assert not old.bodies and not old.constraints
+    new.step(sim.params.pymunk_steps)
