@@ -80,14 +80,6 @@ def _copies(sim: Any) -> Callable[[], Any]:
                                         {name: v.copy() for name, v in arrays.items()})
 
 
-def _continue_with(base: Any, sim: Any, decision: int) -> None:
-    """Make the unwrapped env ``base`` go on from ``sim`` at decision ``decision``, with
-    its whole mixing budget and the reward counted from ``sim``'s Y."""
-    base.engine.sim, base.engine.decision = sim, decision
-    base._mixes_left = base.mix_budget
-    base._last_y = sim.Y
-
-
 def _seed_runs(seed: int, env_id: str, env_kwargs: Mapping[str, Any], times: Sequence[float],
                replicates: int) -> list[list[float]]:
     """Final Y of one seed: ``[minute][replicate]``."""
@@ -102,19 +94,19 @@ def _seed_runs(seed: int, env_id: str, env_kwargs: Mapping[str, Any], times: Seq
     for minute in times:
         base.reset(seed=seed)
         k = 0
-        while base.engine.sim.minutes < minute - 1e-9 and k < base.n_decisions:
+        while base.sim.minutes < minute - 1e-9 and k < base.n_decisions:
             base.step(0)
             k += 1
-        if abs(base.engine.sim.minutes - minute) > 1e-6 or k >= base.n_decisions:
+        if abs(base.sim.minutes - minute) > 1e-6 or k >= base.n_decisions:
             raise ValueError(f"times: {minute:g} min is not a decision instant of {env_id} "
-                             f"(decisions at {base.engine.sim.minutes:g} min and so on)")
-        fresh = _copies(base.engine.sim)
+                             f"(decisions at {base.sim.minutes:g} min and so on)")
+        fresh = _copies(base.sim)
         ys = []
         for r in range(replicates):
             sim = fresh()
             if r > 0:  # an independent stream from the mix on
                 sim.rng = np.random.default_rng([seed, int(round(minute)), r])
-            _continue_with(base, sim, k)
+            base.resume(sim, k)  # the whole mixing budget; rewards from sim's Y
             base.step(1)
             for _ in range(base.n_decisions - k - 1):
                 base.step(0)
@@ -134,7 +126,7 @@ def _protocol_runs(seed: int, env_id: str, env_kwargs: Mapping[str, Any],
     env = make(env_id, **dict(env_kwargs))
     base = env.unwrapped
     base.reset(seed=seed)
-    fresh = _copies(base.engine.sim)
+    fresh = _copies(base.sim)
     out = []
     for j, name in enumerate(protocols):
         agent = make_agent(name, env)
@@ -142,9 +134,8 @@ def _protocol_runs(seed: int, env_id: str, env_kwargs: Mapping[str, Any],
         for r in range(replicates):
             sim = fresh()
             sim.rng = np.random.default_rng([seed, j, r, 1])
-            _continue_with(base, sim, 0)
+            obs, info = base.resume(sim, 0)
             agent.reset(seed=seed)
-            obs, info = base._observation(), base._info()
             for _ in range(base.n_decisions):
                 obs, _, terminated, _, info = base.step(agent.act(obs, info))
                 if terminated:

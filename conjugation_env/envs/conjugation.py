@@ -301,6 +301,25 @@ class ConjugationEnv(EngineSettings, gym.Env):
         self._renderer.refresh(self.engine.sim)
         return self._observation(), info
 
+    def resume(self, sim: Simulator, decision: int, mixes_left: int | None = None
+               ) -> tuple[Any, dict[str, Any]]:
+        """Go on from simulator ``sim`` at decision ``decision`` instead of a reset:
+        the steps after it run the rest of the episode from that colony, and the
+        rewards count from ``sim``'s Y.  ``sim`` must be a colony of this env's scene
+        and parameters at that decision's iteration, e.g. a copy
+        (``Simulator.from_state(*episode_sim.to_state())``) of an earlier episode's
+        simulator there, to run several continuations of one colony.  ``mixes_left``
+        (0 to ``mix_budget``; default the whole budget) is what the rest may use.
+        Returns the observation and info, as :meth:`reset` does."""
+        left = self.mix_budget if mixes_left is None else integer(
+            "mixes_left", mixes_left, lo=0, hi=self.mix_budget)
+        self.engine.resume(sim, decision)
+        self._mixes_left = left
+        self._last_y = sim.Y
+        self.last_step_seconds = 0.0
+        self._renderer.refresh(sim)
+        return self._observation(), self._info()
+
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         """Apply ``action`` at this decision, simulate ``decision_minutes``, observe."""
         sim = self.engine.sim

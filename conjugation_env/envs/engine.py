@@ -228,6 +228,24 @@ class EpisodeEngine:
         self.decision = 0
         return hit
 
+    def resume(self, sim: Simulator, decision: int) -> None:
+        """Go on with the episode from ``sim`` at decision ``decision`` (0 to
+        ``n_decisions - 1``): ``sim`` must be a colony of this engine's scene and
+        parameters at that decision's iteration (e.g. a copy, by
+        :meth:`Simulator.to_state`, of an earlier episode's simulator there).  The live
+        simulator is ``sim`` itself, not a copy."""
+        decision = integer("decision", decision, lo=0, hi=self.n_decisions - 1)
+        if sim.scene.name != self.scene.name or sim.params != self.params:
+            raise ValueError(f"sim: a colony of scene {sim.scene.name!r} with other "
+                             f"parameters; expected scene {self.scene.name!r} with this env's "
+                             "parameters")
+        at = self.grid.start_iteration if decision == 0 else self.grid.targets[decision - 1]
+        if sim.iteration != at:
+            raise ValueError(f"sim is at iteration {sim.iteration}; decision {decision} is at "
+                             f"iteration {at} ({sim.params.iterations_per_minute:.4g} per "
+                             "minute)")
+        self.sim, self.decision = sim, decision
+
     def advance(self) -> None:
         """Run the simulator to the end of the current decision's interval."""
         if self.sim is None:

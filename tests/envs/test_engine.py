@@ -110,3 +110,57 @@ def test_a_pickled_engine_continues_alike():
 def test_bad_engine_arguments_name_the_argument_and_the_range(kwargs, match):
     with pytest.raises(ValueError, match=match):
         EpisodeEngine("plain", **{"start_minutes": 10.0, "decision_minutes": 5.0, **kwargs})
+
+
+def _copy(sim):
+    from conjugation_env.sim import Simulator
+
+    meta, arrays = sim.to_state()
+    return Simulator.from_state(meta, {k: v.copy() for k, v in arrays.items()})
+
+
+@pytest.mark.parametrize("env_id", ["conjugation_env/Mixing-v0", "conjugation_env/Flow-v0"])
+def test_resume_from_a_copy_goes_on_exactly_as_the_episode_did(env_id):
+    """A copy of the colony at decision 1, resumed, gives the episode's own rewards,
+    observations and end, bit for bit; the reward counts from the copy's Y."""
+    from .conftest import make_short
+
+    env = make_short(env_id)
+    base = env.unwrapped
+    action = base.action_space.sample()
+    env.reset(seed=3)
+    env.step(action)
+    saved = _copy(base.sim)
+    rest = [env.step(action) for _ in range(2)]
+    obs, info = base.resume(saved, 1)
+    assert base.sim is saved and info["decision"] == 1 and base.mixes_left == base.mix_budget
+    again = [base.step(action) for _ in range(2)]
+    for (o1, r1, t1, _, i1), (o2, r2, t2, _, i2) in zip(rest, again, strict=True):
+        assert r1 == r2 and t1 == t2 and i1["Y"] == i2["Y"]
+        for key in o1:
+            np.testing.assert_array_equal(o1[key], o2[key])
+    assert again[-1][2]  # the episode ends where it did
+    env.close()
+
+
+def test_resume_refuses_a_colony_that_is_not_at_the_decision():
+    from .conftest import make_short
+
+    env = make_short("conjugation_env/Mixing-v0")
+    base = env.unwrapped
+    env.reset(seed=0)
+    start = _copy(base.sim)
+    with pytest.raises(ValueError, match=r"decision 2 is at iteration \d+"):
+        base.resume(_copy(start), 2)
+    with pytest.raises(ValueError, match=r"decision=3: expected an integer in \[0, 2\]"):
+        base.resume(_copy(start), 3)
+    with pytest.raises(ValueError, match=r"mixes_left=2: expected an integer in \[0, 1\]"):
+        base.resume(_copy(start), 0, mixes_left=2)
+    other = ConjugationEnv("plain", **SHORT)
+    other.reset(seed=0)
+    with pytest.raises(ValueError, match="scene 'plain'.*expected scene 'mixing'"):
+        base.resume(_copy(other.sim), 0)
+    obs, info = base.resume(_copy(start), 0, mixes_left=0)
+    assert info["mixes_left"] == 0
+    _, _, _, _, info = base.step(1)
+    assert info["mix_refused"] and not info["mixed"]
