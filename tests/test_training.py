@@ -646,10 +646,14 @@ def test_policy_lists_keep_names_with_number_lists_whole():
      "ppo_seed10", {}),
     ("strains_v0", "strains_v0_ppo_cooperative.zip", "strains_cooperative/evaluation",
      "ppo_seed20", {"flat_obs": True, "grid_shape": 12, "reward_mode": "cooperative"}),
+    ("strains_v0", "strains_v0_ppo_competitive.zip", "strains_competitive_long/evaluation",
+     "strains_competitive_long/strains_v0/ppo_seed10",
+     {"flat_obs": True, "grid_shape": 12, "reward_mode": "competitive"}),
 ])
 def test_a_committed_policy_reproduces_its_documented_episode(env_id, policy, doc, run, kwargs):
-    """training/policies/mixing_v0_ppo_scalars.zip, flow_v0_ppo_terminal.zip and
-    strains_v0_ppo_cooperative.zip are exports of runs documented under
+    """training/policies/mixing_v0_ppo_scalars.zip, flow_v0_ppo_terminal.zip,
+    strains_v0_ppo_cooperative.zip and strains_v0_ppo_competitive.zip are exports of
+    runs documented under
     docs/training/retrained: on held-out seed 10000 each gives the documented episode
     (final Y, return, mixes)."""
     from training.evaluate import run_episodes
