@@ -127,13 +127,14 @@ def test_resume_from_a_copy_goes_on_exactly_as_the_episode_did(env_id):
 
     env = make_short(env_id)
     base = env.unwrapped
-    action = base.action_space.sample()
+    base.action_space.seed(0)
+    action = 1 if env_id.endswith("Mixing-v0") else base.action_space.sample()  # Mixing: mix
     env.reset(seed=3)
     env.step(action)
-    saved = _copy(base.sim)
+    saved, left = _copy(base.sim), base.mixes_left
     rest = [env.step(action) for _ in range(2)]
-    obs, info = base.resume(saved, 1)
-    assert base.sim is saved and info["decision"] == 1 and base.mixes_left == base.mix_budget
+    obs, info = base.resume(saved, 1, mixes_left=left)
+    assert base.sim is saved and info["decision"] == 1 and base.mixes_left == left
     again = [base.step(action) for _ in range(2)]
     for (o1, r1, t1, _, i1), (o2, r2, t2, _, i2) in zip(rest, again, strict=True):
         assert r1 == r2 and t1 == t2 and i1["Y"] == i2["Y"]
