@@ -53,6 +53,8 @@ module only enumerates and reads, so that ``agents`` runs no episodes.
 from __future__ import annotations
 
 import hashlib
+import importlib
+import inspect
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -66,6 +68,7 @@ from conjugation_env.sim.io import atomic_write_text
 
 __all__ = ["FAMILIES", "TUNED_AGENTS", "STRAIN_FAMILIES", "TRAIN_SEEDS", "CACHE_DIRS",
            "OUTCOME_FREE_KWARGS", "Choice", "candidates", "default_family", "cache_key",
+           "env_defaults",
            "cache_file", "load_scores", "save_scores", "best_of", "cached_choice", "tuned_agent"]
 
 #: Family -> what its candidates are (one line).
@@ -194,8 +197,41 @@ def cache_key(env_id: str, env_kwargs: Mapping[str, Any] | None, seeds: Sequence
     except (TypeError, ValueError) as e:
         raise ValueError(f"env_kwargs={env_kwargs!r}: tuning needs JSON-compatible env "
                          f"kwargs ({e})") from None
+    # an explicit default is the same env as an omitted one: the same key
+    defaults = env_defaults(env_id)
+    kwargs = {k: v for k, v in kwargs.items() if k not in defaults or v != defaults[k]}
     return {"env_id": str(env_id), "env_kwargs": kwargs, "seeds": [int(s) for s in seeds],
             "package_version": __version__}
+
+
+def env_defaults(env_id: str) -> dict[str, Any]:
+    """The keyword defaults of ``env_id``'s constructor, JSON-normalised: its class's and
+    those of the base classes its ``**kwargs`` reach (``{}`` for an unknown id)."""
+    import gymnasium  # noqa: F401  (first: its import registers the envs)
+
+    from conjugation_env.envs.registration import ENV_IDS
+
+    if env_id.split("/")[-1] == "strains_v0":
+        from conjugation_env.envs.strains import StrainsParallelEnv
+
+        cls: type = StrainsParallelEnv
+    elif env_id in ENV_IDS:
+        module, name = ENV_IDS[env_id][0].split(":")
+        cls = getattr(importlib.import_module(module), name)
+    else:
+        return {}
+    defaults: dict[str, Any] = {}
+    for klass in cls.__mro__:
+        init = klass.__dict__.get("__init__")
+        if init is None:
+            continue
+        for p in inspect.signature(init).parameters.values():
+            if p.default is not p.empty and p.name not in defaults:
+                try:
+                    defaults[p.name] = json.loads(json.dumps(p.default))
+                except (TypeError, ValueError):
+                    continue  # not JSON: no JSON kwarg can equal it
+    return defaults
 
 
 def cache_file(cache_dir: str | Path, key: Mapping[str, Any]) -> Path:

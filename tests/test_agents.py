@@ -231,6 +231,40 @@ def test_tuned_agent_runs_the_cached_choice_or_says_how_to_tune(tmp_path):
     flat.close()
 
 
+def test_explicit_defaults_share_the_cache_key_of_omitted_ones():
+    """``{"reward_mode": "cooperative"}`` is strains_v0's default: the same tuning as
+    ``{}``; a value other than the default, or an env kwarg the env does not default,
+    keeps its own key."""
+    from agents.tuning import cache_key, env_defaults
+
+    def key(env_id, kwargs):
+        return cache_key(env_id, kwargs, range(15))
+
+    assert key("strains_v0", {"reward_mode": "cooperative"}) == key("strains_v0", {})
+    assert key("strains_v0", {"reward_mode": "competitive"}) != key("strains_v0", {})
+    assert key("conjugation_env/Mixing-v0", {"scene": "mixing", "mix_budget": 1,
+                                             "start_minutes": 120}) == key(
+        "conjugation_env/Mixing-v0", {})
+    assert key("conjugation_env/Mixing-v0", {"mix_budget": 2})["env_kwargs"] == {"mix_budget": 2}
+    assert env_defaults("conjugation_env/Flow-v0")["scene"] == "traps"
+    assert env_defaults("someone/Else-v0") == {}
+
+
+def test_the_committed_tuning_caches_are_found_under_their_keys():
+    """Every committed cache file sits under the name its own key gives."""
+    import json
+
+    from agents.tuning import CACHE_DIRS, cache_file, cache_key
+
+    committed = sorted(CACHE_DIRS[-1].glob("*.json"))
+    assert len(committed) >= 3
+    for path in committed:
+        doc = json.loads(path.read_text())
+        key = cache_key(doc["env_id"], doc["env_kwargs"], doc["seeds"])
+        assert doc["env_kwargs"] == key["env_kwargs"], path.name
+        assert cache_file(path.parent, key) == path
+
+
 def test_constant_effort_strain_agent():
     from agents.strains import make_strain_agent
     from conjugation_env import strains_v0
