@@ -31,7 +31,6 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
-import time
 from functools import partial
 from importlib import resources
 from pathlib import Path
@@ -40,7 +39,7 @@ from conjugation_env.loader import parse_mapping
 from conjugation_env.sim import Simulator, scene_from_mapping
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from overhead import bare_space  # noqa: E402
+from overhead import bare_space, thread_ms  # noqa: E402
 
 #: The original DiSCUS's ms per iteration at a cell count (see the module docstring).
 ORIGINAL_MS: dict[str, dict[int, float]] = {
@@ -69,13 +68,6 @@ def surface_scene(window: float, oscillator: bool):
     return scene_from_mapping(data, "reference_surface")
 
 
-def _round(fn, steps: int) -> float:
-    t0 = time.thread_time()
-    for _ in range(steps):
-        fn()
-    return (time.thread_time() - t0) / steps * 1e3
-
-
 def measure(setting: str, oscillator: bool, cells: list[int], rounds: int,
             window: float, seed: int) -> list[dict]:
     """Rows of (cells, iteration ms, bare step ms) as the colony passes each count."""
@@ -92,8 +84,8 @@ def measure(setting: str, oscillator: bool, cells: list[int], rounds: int,
         sim_ms, bare_ms = [], []
         for _ in range(rounds):
             bare = bare_space(sim)
-            sim_ms.append(_round(sim.step, steps))
-            bare_ms.append(_round(partial(bare.step, params.pymunk_steps), steps))
+            sim_ms.append(thread_ms(sim.step, steps))
+            bare_ms.append(thread_ms(partial(bare.step, params.pymunk_steps), steps))
         rows.append({"setting": setting, "donors": "oscillator" if oscillator else "plain",
                      "target": target, "cells": sim.cells.n,
                      "ms": (min(sim_ms), statistics.median(sim_ms)),

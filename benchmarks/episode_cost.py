@@ -27,13 +27,14 @@ import argparse
 import statistics
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 from agents import make_agent
 from conjugation_env.envs import make
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from overhead import bare_space  # noqa: E402
+from overhead import bare_space, thread_ms  # noqa: E402
 
 
 def episode(env, policy, seed: int, probe: int) -> dict:
@@ -42,16 +43,11 @@ def episode(env, policy, seed: int, probe: int) -> dict:
     obs, info = env.reset(seed=seed)
     reset = time.thread_time() - t0
     base = env.unwrapped
-    dt = base.engine.sim.params.pymunk_steps
+    dt = base.sim.params.pymunk_steps
     steps_s = floor_s = 0.0
-    done, last = False, base.engine.sim.iteration
+    done, last = False, base.sim.iteration
     while not done:
-        sim = base.engine.sim
-        bare = bare_space(sim)
-        t0 = time.thread_time()
-        for _ in range(probe):
-            bare.step(dt)
-        per_step = (time.thread_time() - t0) / probe
+        per_step = thread_ms(partial(bare_space(base.sim).step, dt), probe) / 1e3
         action = policy.act(obs, info)
         t0 = time.thread_time()
         obs, _, term, trunc, info = env.step(action)
@@ -60,7 +56,7 @@ def episode(env, policy, seed: int, probe: int) -> dict:
         floor_s += per_step * (info["iteration"] - last)
         last = info["iteration"]
     return {"reset": reset, "episode": steps_s, "floor": floor_s,
-            "cells": base.engine.sim.cells.n}
+            "cells": base.sim.cells.n}
 
 
 def _stats(values: list[float]) -> str:

@@ -29,38 +29,27 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
-import time
+from functools import partial
 from pathlib import Path
 
 import pymunk
 
 from conjugation_env.sim import Simulator, scene_from_mapping
+from conjugation_env.sim.world import World
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from overhead import bare_space, colony_scene  # noqa: E402
+from overhead import bare_space, colony_scene, thread_ms  # noqa: E402
 
 
-def _ms(space: pymunk.Space, dt: float, steps: int) -> float:
-    t0 = time.thread_time()
-    for _ in range(steps):
-        space.step(dt)
-    return (time.thread_time() - t0) / steps * 1e3
-
-
-def moved_into_new_space(space: pymunk.Space) -> pymunk.Space:
-    """The same bodies, shapes and constraints in a new space with ``space``'s settings."""
-    new = pymunk.Space()
-    for name in ("iterations", "collision_slop", "collision_bias", "damping", "gravity",
-                 "solver_mode"):
-        setattr(new, name, getattr(space, name))
+def moved_into_new_space(sim: Simulator) -> pymunk.Space:
+    """``sim``'s own bodies, cell shapes and pili moved out of its space into a new
+    one built as the simulator builds its space (solver settings, the scene's walls)."""
+    space = sim.world.space
+    new = World(sim.params, sim.scene).space
     bodies, constraints = list(space.bodies), list(space.constraints)
     shapes = [s for s in space.shapes if s.body in bodies]
-    static = [s for s in space.shapes if s.body not in bodies]
-    space.remove(*constraints, *shapes, *static, *bodies)
+    space.remove(*constraints, *shapes, *bodies)
     new.add(*bodies, *shapes, *constraints)
-    for s in static:  # walls: attach to the new space's static body
-        s.body = new.static_body
-        new.add(s)
     return new
 
 
@@ -81,14 +70,14 @@ def measure(cells: int, iterations: int, steps: int, rounds: int, seed: int = 0)
     reindexed.remove(*cell_shapes)
     reindexed.add(*cell_shapes)
     spaces = {"own": sim.world.space, "fresh": bare_space(sim), "reindexed": reindexed,
-              "moved": moved_into_new_space(_grown(cells, iterations, seed).world.space)}
+              "moved": moved_into_new_space(_grown(cells, iterations, seed))}
     dt = sim.params.pymunk_steps
     for sp in spaces.values():
         sp.step(dt)  # the rebuilt ones find their contacts again
     times: dict[str, list[float]] = {k: [] for k in spaces}
     for _ in range(rounds):
         for name, sp in spaces.items():
-            times[name].append(_ms(sp, dt, steps))
+            times[name].append(thread_ms(partial(sp.step, dt), steps))
     return {"iterations": iterations, "cells": sim.cells.n,
             "ms": {k: statistics.median(v) for k, v in times.items()}}
 

@@ -64,6 +64,14 @@ def colony_scene(cells: int, width: float = 5.0, length: float = 15.0) -> dict:
             "parameters": {"width": width, "length": length}}
 
 
+def thread_ms(fn, calls: int) -> float:
+    """Milliseconds of this thread's CPU per call of ``fn()``, over ``calls`` calls."""
+    t0 = time.thread_time()
+    for _ in range(calls):
+        fn()
+    return (time.thread_time() - t0) / calls * 1e3
+
+
 def bare_space(sim: Simulator) -> pymunk.Space:
     """A separate plain pymunk space with the simulator's bodies, walls and pili."""
     w = sim.world

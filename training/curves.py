@@ -164,10 +164,13 @@ STRAINS_RETURNS = {
 
 def return_label(config: dict) -> str:
     """The y-axis label of a run's return: the change of Y for the Gymnasium envs,
-    strains_v0's own reward by its ``reward_mode`` (default cooperative)."""
+    strains_v0's own reward by its ``reward_mode`` (the env's default if unset)."""
     if not str(config.get("env_id", "")).endswith("strains_v0"):
         return "return (change of Y)"
-    mode = (config.get("env_kwargs") or {}).get("reward_mode", "cooperative")
+    from agents.tuning import env_defaults  # the env's own default reward_mode
+
+    mode = (config.get("env_kwargs") or {}).get("reward_mode",
+                                                env_defaults("strains_v0")["reward_mode"])
     return STRAINS_RETURNS.get(mode, f"return ({mode} reward)")
 
 

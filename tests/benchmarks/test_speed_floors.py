@@ -90,7 +90,7 @@ def test_moving_a_space_keeps_every_body_shape_and_pilus(monkeypatch):
     sim = mod._grown(60, 40, seed=0)
     old = sim.world.space
     bodies, shapes, pili = set(old.bodies), set(old.shapes), set(old.constraints)
-    new = mod.moved_into_new_space(old)
+    new = mod.moved_into_new_space(sim)
     assert set(new.bodies) == bodies and len(new.shapes) == len(shapes)
     assert set(new.constraints) == pili
     assert (new.iterations, new.collision_slop) == (old.iterations, old.collision_slop)
