@@ -24,6 +24,9 @@ name                      policy
                           flow rises with trap segregation
 ``ppo:PATH``              a trained Stable-Baselines3 model (also
                           ``dqn:PATH``, ``sac:PATH``)
+``ppo-median:PATH``       the same PPO model, mixing at the median of its
+                          sampled policy's time to mix (``ppo-sample:PATH``:
+                          a seeded draw; :class:`agents.sb3.SB3Policy`)
 ``rllib:PATH``            a trained RLlib checkpoint
                           (:mod:`training.rllib_train`; needs ray[rllib]:
                           :class:`agents.rllib.RLlibPolicy`, imported on use)

@@ -12,7 +12,7 @@ from .baselines import (
     SchedulePolicy,
     UntouchedPolicy,
 )
-from .sb3 import ALGOS, SB3Policy
+from .sb3 import ALGOS, DECODINGS, SB3Policy
 from .tuning import STRAIN_FAMILIES, TUNED_AGENTS, tuned_agent
 
 __all__ = ["make_agent", "BASELINES"]
@@ -41,7 +41,9 @@ def make_agent(name: str, env: Any, **kw: Any):
     ``"flow-schedule:U0,T1,U1,..."`` (piecewise-constant flow), a tuned baseline
     (``"tuned-schedule"``, ``"tuned-constant"``, ``"tuned-flow-schedule"``: the
     protocol cached by :mod:`training.tune`, :func:`agents.tuning.tuned_agent`),
-    ``"ppo:PATH"`` / ``"dqn:PATH"`` / ``"sac:PATH"`` for a saved SB3 model, or
+    ``"ppo:PATH"`` / ``"dqn:PATH"`` / ``"sac:PATH"`` for a saved SB3 model
+    (``"ppo-median:PATH"``, ``"ppo-sample:PATH"``: another decoding of its policy,
+    :data:`agents.sb3.DECODINGS`), or
     ``"rllib:PATH"`` for an RLlib checkpoint (:class:`agents.rllib.RLlibPolicy`;
     both pickle: trusted files only).  ``kw`` go to the policy's constructor
     (e.g. ``seed=`` for random, ``mix_threshold=``)."""
@@ -63,9 +65,11 @@ def make_agent(name: str, env: Any, **kw: Any):
         from .rllib import RLlibPolicy  # imports ray only for this policy
 
         return RLlibPolicy(path, env=env, **kw)
-    if sep and algo.lower() in ALGOS and path:
-        return SB3Policy(path, algo=algo, env=env, **kw)
+    base, dash, decoding = algo.lower().partition("-")
+    if sep and base in ALGOS and path and (not dash or decoding in DECODINGS):
+        return SB3Policy(path, algo=base, env=env, decoding=decoding or "argmax", **kw)
     raise ValueError(f"unknown agent {name!r}: expected one of {', '.join(BASELINES)}, "
                      f"{', '.join(f'{k}:NUMBER' for k in NUMBER_ARGS)}, flow-schedule:U0,T1,U1, "
                      "tuned-schedule, tuned-constant, tuned-flow-schedule, "
-                     f"ALGO:PATH with ALGO in {', '.join(ALGOS)}, or rllib:PATH")
+                     f"ALGO:PATH with ALGO in {', '.join(ALGOS)} (ALGO-DECODING:PATH with DECODING "
+                     f"in {', '.join(DECODINGS)}), or rllib:PATH")

@@ -309,3 +309,101 @@ def test_a_mixing_time_that_is_no_time_is_refused_by_name(name):
                                          r"1e\+06\] \(simulated minutes\)"):
         make_agent(name, env)
     env.close()
+
+
+SCALARS_POLICY = "training/policies/mixing_v0_ppo_scalars.zip"
+
+
+def _scalars_env():
+    import conjugation_env  # noqa: F401
+    from conjugation_env.envs import make
+
+    return make("conjugation_env/Mixing-v0", grid_obs=False)
+
+
+def _first_mix(env, agent, seed):
+    """The decision index of the episode's first mix (None: never) and each decision's
+    probability of mixing under the sampled policy."""
+    obs, info = env.reset(seed=seed)
+    agent.reset(seed=seed)
+    first, p_mix, k = None, [], 0
+    while True:
+        p_mix.append(float(agent.action_probs(obs)[1]))
+        action = agent.act(obs, info)
+        if action == 1 and first is None:
+            first = k
+        obs, _, term, trunc, info = env.step(action)
+        k += 1
+        if term or trunc:
+            return first, p_mix
+
+
+def test_median_decoding_mixes_when_the_sampled_policy_would():
+    """``ppo-median:PATH`` mixes at the first decision where the sampled policy would
+    have mixed with chance >= 1/2.  For the committed Mixing-v0 policy, whose mix
+    probability rises slowly, that is earlier than SB3's deterministic action, which
+    waits until one decision's own probability passes 1/2."""
+    from agents import make_agent
+
+    env = _scalars_env()
+    median = make_agent(f"ppo-median:{SCALARS_POLICY}", env)
+    assert median.name == f"ppo-median:{SCALARS_POLICY}"
+    mixed_at, p_mix = _first_mix(env, median, seed=10_000)
+    chance_mixed = 1.0 - np.cumprod(1.0 - np.asarray(p_mix))
+    assert mixed_at == int(np.argmax(chance_mixed >= 0.5))
+    argmax_at, p_argmax = _first_mix(env, make_agent(f"ppo:{SCALARS_POLICY}", env), seed=10_000)
+    assert argmax_at == int(np.argmax(np.asarray(p_argmax) > 0.5))
+    assert mixed_at < argmax_at
+    env.close()
+
+
+def test_median_decoding_waits_once_the_budget_is_spent():
+    from agents import make_agent
+
+    env = _scalars_env()
+    agent = make_agent(f"ppo-median:{SCALARS_POLICY}", env)
+    obs, info = env.reset(seed=3)
+    agent.reset(seed=3)
+    for _ in range(30):  # however long it is asked, a spent budget is never mixed into
+        assert agent.act(obs, {**info, "mixes_left": 0}) == 0
+    assert agent._no_mix_chance == 1.0
+    env.close()
+
+
+def test_sample_decoding_is_reproducible_by_seed():
+    from agents import make_agent
+
+    env = _scalars_env()
+    agent = make_agent(f"ppo-sample:{SCALARS_POLICY}", env)
+    obs, info = env.reset(seed=0)
+    draws = {}
+    for seed in (1, 1, 2):
+        agent.reset(seed=seed)
+        draws.setdefault(seed, []).append([agent.act(obs, info) for _ in range(200)])
+    assert draws[1][0] == draws[1][1]
+    p_mix = float(agent.action_probs(obs)[1])
+    assert np.mean(draws[1][0] + draws[2][0]) == pytest.approx(p_mix, abs=0.1)
+    env.close()
+
+
+@pytest.mark.parametrize("name, match", [
+    (f"dqn-median:{SCALARS_POLICY}", "needs a stochastic policy"),
+    (f"ppo-nearest:{SCALARS_POLICY}", "unknown agent"),
+])
+def test_decodings_are_refused_where_they_mean_nothing(name, match):
+    from agents import make_agent
+
+    env = _scalars_env()
+    with pytest.raises(ValueError, match=match):
+        make_agent(name, env)
+    env.close()
+
+
+def test_median_decoding_needs_wait_or_mix_actions(tmp_path):
+    """Flow-v0's actions are flows (a Box): there is no time to mix to take a median of."""
+    from agents import make_agent
+
+    env = _env("conjugation_env/Flow-v0")
+    with pytest.raises(ValueError, match=r"Discrete\(2\) wait/mix"):
+        make_agent("ppo-median:training/policies/flow_v0_ppo_terminal.zip", env)
+    env.close()

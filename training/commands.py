@@ -95,7 +95,8 @@ def split_names(text: str) -> list[str]:
 @click.command()
 @click.argument("env_id")
 @click.option("--policies", default="untouched,schedule,heuristic,random", show_default=True,
-              help="Comma-separated agent names (ppo:PATH for a trained model; trusted files; "
+              help="Comma-separated agent names (ppo:PATH for a trained model, ppo-median:PATH "
+                   "to mix at the median of its sampled mixing time; trusted files; "
                    "a name's own number list stays whole: flow-schedule:0,340,150).")
 @click.option("--episodes", type=click.IntRange(min=1), default=15, show_default=True)
 @click.option("--seed-base", type=click.IntRange(min=0), default=10_000, show_default=True,
