@@ -64,3 +64,33 @@ def test_a_folder_without_runs_is_refused_by_name(tmp_path, capsys):
 def test_the_return_axis_names_what_the_run_was_rewarded_for(config, label):
     """strains_v0's competitive return is not a change of Y: the axis says what it is."""
     assert curves.return_label(config) == label
+
+
+def test_a_resumed_run_is_read_with_the_runs_it_continues(tmp_path):
+    """``training.train --resume`` writes a new run folder that starts at the resumed
+    step count; its curves include the earlier stages, and the wall time counts
+    training only (not the hours between the stages)."""
+    def stage(folder, steps, start_wall, resume=None):
+        run = tmp_path / folder / "ppo_seed3"
+        (run / "tb").mkdir(parents=True)
+        (run / "config.json").write_text(json.dumps(
+            {"env_id": "conjugation_env/Mixing-v0", "resume": resume}))
+        w = SummaryWriter(str(run / "tb" / "ppo_0"))
+        for i, step in enumerate(steps):
+            w.add_scalar("rollout/ep_rew_mean", step * 1e-5, step, walltime=start_wall + 10 * i)
+        w.close()
+        return run
+
+    first = stage("a", range(500, 2001, 500), 1000.0)
+    second = stage("b", range(2500, 4001, 500), 50_000.0,
+                   resume=str(first / "checkpoints" / "ppo_2000_steps.zip"))
+    third = stage("c", range(4500, 5001, 500), 90_000.0, resume=str(second / "final_model.zip"))
+    assert curves.resumed_stages(third) == [first, second, third]
+    (train,) = curves.read_run(third)
+    assert np.array_equal(train.steps, np.arange(500, 5001, 500))
+    # 4 + 4 + 2 values 10 s apart within each stage; each stage starts where the last ended
+    assert np.array_equal(train.wall, [0, 10, 20, 30, 30, 40, 50, 60, 60, 70])
+    # a predecessor that is gone ends the chain: the curve starts at the resumed step
+    lone = stage("d", range(2500, 3001, 500), 0.0, resume=str(tmp_path / "gone/ppo_seed3/x.zip"))
+    assert curves.resumed_stages(lone) == [lone]
+    assert curves.read_run(lone)[0].steps[0] == 2500

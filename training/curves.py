@@ -10,10 +10,12 @@ lowest to the highest seed of
 * ``eval/mean_reward``: the return of the EvalCallback's deterministic episodes
   (env seed ``seed + 5000``; the policy as ``evaluate`` runs it),
 
-against total env steps and against wall time (seconds since the run's first
-logged value).  The return of every conjugation_env env is the change of Y over
-the episode, so a curve is final Y minus starting Y.  Writes the PNG and a JSON of
-the budget (steps, wall seconds and final values per run) atomically::
+against total env steps and against wall time (seconds of training since the
+run's first logged value).  A run resumed from another run's model
+(``training.train --resume``) is read with the runs it continues, so its curves
+start at step 0.  The return of every conjugation_env env is the change of Y
+over the episode, so a curve is final Y minus starting Y.  Writes the PNG and a
+JSON of the budget (steps, wall seconds and final values per run) atomically::
 
     python -m training.curves runs/training/conjugation_env_Mixing-v0 \\
         --out docs/training/curves/mixing.png
@@ -29,7 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Curve", "read_run", "read_runs", "plot_curves", "return_label", "main", "TAGS"]
+__all__ = ["Curve", "read_run", "read_runs", "resumed_stages", "plot_curves", "return_label",
+           "main", "TAGS"]
 
 #: The plotted TensorBoard scalars and their panel titles.
 TAGS = {"rollout/ep_rew_mean": "training episodes (stochastic policy)",
@@ -50,31 +53,61 @@ class Curve:
     value: np.ndarray
 
 
+def resumed_stages(run_dir: Path) -> list[Path]:
+    """The run folders of one training run, oldest first: ``run_dir`` and, where its
+    ``config.json`` says it resumed from a model (``--resume``), the run folder that
+    model was saved in, and so on back.  A predecessor whose folder is gone (or has no
+    logs) ends the chain there: its curves then start at the resumed step count."""
+    stages = [Path(run_dir)]
+    while True:
+        config = stages[0] / "config.json"
+        resume = json.loads(config.read_text(encoding="utf-8")).get("resume") \
+            if config.is_file() else None
+        if not resume:
+            return stages
+        # the model lies in its run folder, or in that folder's best/ or checkpoints/
+        previous = next((p for p in Path(resume).parents if _RUN.match(p.name)), None)
+        if previous is None or not (previous / "tb").is_dir() or previous in stages:
+            return stages
+        stages.insert(0, previous)
+
+
 def read_run(run_dir: Path) -> list[Curve]:
-    """The :data:`TAGS` curves of the run in ``run_dir`` (``<algo>_seed<S>``); its
-    TensorBoard event files are read in order and a restarted log continues it."""
+    """The :data:`TAGS` curves of the run in ``run_dir`` (``<algo>_seed<S>``), with
+    the stages it resumed from (:func:`resumed_stages`) before it.  Each stage's
+    TensorBoard event files are read in order (a restarted log continues it); wall
+    time counts training only: a stage starts where the one before it ended."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     m = _RUN.match(run_dir.name)
     if m is None:
         raise ValueError(f"{run_dir}: expected a run folder named <algo>_seed<S>")
     events: dict[str, list[tuple[int, float, float]]] = {t: [] for t in TAGS}
-    logs = sorted((run_dir / "tb").glob("*/events.out.tfevents.*"))
-    if not logs:
-        raise ValueError(f"{run_dir}: no TensorBoard events under {run_dir / 'tb'} "
-                         "(train with tensorboard installed)")
-    for log in logs:
-        acc = EventAccumulator(str(log), size_guidance={"scalars": 0})
-        acc.Reload()
-        for tag in TAGS:
-            if tag in acc.Tags()["scalars"]:
-                events[tag] += [(e.step, e.wall_time, e.value) for e in acc.Scalars(tag)]
-    start = min((w for ev in events.values() for _, w, _ in ev), default=0.0)
+    ended = 0.0  # wall seconds of training in the stages before this one
+    for stage in resumed_stages(run_dir):
+        logs = sorted((stage / "tb").glob("*/events.out.tfevents.*"))
+        if not logs:
+            raise ValueError(f"{stage}: no TensorBoard events under {stage / 'tb'} "
+                             "(train with tensorboard installed)")
+        mine: dict[str, list[tuple[int, float, float]]] = {t: [] for t in TAGS}
+        for log in logs:
+            acc = EventAccumulator(str(log), size_guidance={"scalars": 0})
+            acc.Reload()
+            for tag in TAGS:
+                if tag in acc.Tags()["scalars"]:
+                    mine[tag] += [(e.step, e.wall_time, e.value) for e in acc.Scalars(tag)]
+        walls = [w for ev in mine.values() for _, w, _ in ev]
+        if not walls:
+            continue
+        start = min(walls)
+        for tag, ev in mine.items():
+            events[tag] += [(step, ended + wall - start, value) for step, wall, value in ev]
+        ended += max(walls) - start
     out = []
     for tag, ev in events.items():
         if ev:
             steps, wall, value = (np.array(c, dtype=float) for c in zip(*sorted(ev), strict=True))
-            out.append(Curve(m["algo"], int(m["seed"]), tag, steps, wall - start, value))
+            out.append(Curve(m["algo"], int(m["seed"]), tag, steps, wall, value))
     return out
 
 
