@@ -340,9 +340,8 @@ def _first_mix(env, agent, seed):
 
 def test_median_decoding_mixes_when_the_sampled_policy_would():
     """``ppo-median:PATH`` mixes at the first decision where the sampled policy would
-    have mixed with chance >= 1/2.  For the committed Mixing-v0 policy, whose mix
-    probability rises slowly, that is earlier than SB3's deterministic action, which
-    waits until one decision's own probability passes 1/2."""
+    have mixed with chance >= 1/2: on the committed Mixing-v0 policy, in a real
+    episode, checked against the policy's own probabilities."""
     from agents import make_agent
 
     env = _scalars_env()
@@ -353,7 +352,22 @@ def test_median_decoding_mixes_when_the_sampled_policy_would():
     assert mixed_at == int(np.argmax(chance_mixed >= 0.5))
     argmax_at, p_argmax = _first_mix(env, make_agent(f"ppo:{SCALARS_POLICY}", env), seed=10_000)
     assert argmax_at == int(np.argmax(np.asarray(p_argmax) > 0.5))
-    assert mixed_at < argmax_at
+    env.close()
+
+
+def test_median_decoding_mixes_before_argmax_under_a_slowly_rising_mix_probability(monkeypatch):
+    """A policy whose mix probability rises 0.1, 0.2, ... is sampled into a mix by the
+    4th decision more often than not (1 - 0.9*0.8*0.7*0.6 = 0.70); SB3's deterministic
+    action waits for the 5th (0.6 > 1/2).  After a mix the count starts again."""
+    from agents import make_agent
+
+    env = _scalars_env()
+    median = make_agent(f"ppo-median:{SCALARS_POLICY}", env)
+    rising = iter([0.1, 0.2, 0.3, 0.4, 0.1, 0.2, 0.3, 0.4])
+    monkeypatch.setattr(median, "action_probs", lambda obs: np.array([0.0, next(rising)]))
+    obs, info = env.reset(seed=0)
+    median.reset(seed=0)
+    assert [median.act(obs, {**info, "mixes_left": 2}) for _ in range(8)] == [0, 0, 0, 1] * 2
     env.close()
 
 

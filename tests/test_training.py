@@ -640,7 +640,7 @@ def test_policy_lists_keep_names_with_number_lists_whole():
 
 
 @pytest.mark.parametrize("env_id, policy, doc, run, kwargs", [
-    (ENV, "mixing_v0_ppo_scalars.zip", "mixing_ppo_terminal_32k", "ppo_seed10",
+    (ENV, "mixing_v0_ppo_scalars.zip", "mixing_ppo_scalars_48k/evaluation", "ppo_seed10",
      {"grid_obs": False}),
     ("conjugation_env/Flow-v0", "flow_v0_ppo_terminal.zip", "flow_terminal/evaluation",
      "ppo_seed10", {}),
@@ -659,8 +659,9 @@ def test_a_committed_policy_reproduces_its_documented_episode(env_id, policy, do
     from training.evaluate import run_episodes
 
     with open(ROOT / "docs/training/retrained" / doc / "episodes.csv") as f:
-        documented = next(r for r in csv.DictReader(f)
-                          if f"/{run}/" in r["policy"] and r["seed"] == "10000")
+        documented = next(r for r in csv.DictReader(f)  # SB3's own (argmax) action
+                          if r["policy"].startswith("ppo:") and f"/{run}/" in r["policy"]
+                          and r["seed"] == "10000")
     row = run_episodes(env_id, f"ppo:training/policies/{policy}", [10_000], kwargs)[0]
     assert (row["mixes"], row["mix_minutes"]) == (int(documented["mixes"]),
                                                    documented["mix_minutes"])
