@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -157,7 +158,7 @@ def plot_curves(curves: list[Curve], path: Path, title: str,
                 ax.fill_between(grid, lo, hi, color=colour, alpha=0.25, linewidth=0,
                                 label=f"{algo.upper()} lowest to highest seed")
             ax.set_xlabel(xlabel)
-            ax.set_ylabel(return_label)
+            ax.set_ylabel("\n".join(textwrap.wrap(return_label, 40)))  # long ones fit
             ax.set_title(name, fontsize=9)
             ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=8, loc="lower right")
